@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'wmr_control'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='wmr developers',
+    maintainer_email='wmr@example.com',
+    description='Go-to-goal controller node with the 15 selectable thesis control laws.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'controller = wmr_control.controller_node:main',
+        ],
+    },
+)

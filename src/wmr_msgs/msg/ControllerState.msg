@@ -1,0 +1,12 @@
+# State of the go-to-goal controller, published on /controller/state at every control step.
+
+std_msgs/Header header
+
+string law               # name of the active control law, e.g. "f3mpi"
+float64 distance_error   # [m] distance from the robot to the active waypoint
+float64 heading_error    # [rad] bearing to the active waypoint minus robot heading, wrapped to [-pi, pi]
+float64 left_command     # [m/s] commanded left wheel rim speed
+float64 right_command    # [m/s] commanded right wheel rim speed
+uint32 waypoint_index    # index of the active waypoint in the current plan (0-based)
+uint32 waypoint_count    # number of waypoints in the current plan (0: no goal)
+bool goal_reached        # true once the final waypoint is within goal_tolerance; wheels are stopped

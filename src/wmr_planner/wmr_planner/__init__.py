@@ -1,0 +1,1 @@
+"""wmr_planner: occupancy-grid path planners (ACO, A*) and the PlanPath service node."""

@@ -1,0 +1,152 @@
+"""Shared fixtures: isolated ROS graphs for tests that start nodes.
+
+Every test that starts nodes gets its own ``ROS_DOMAIN_ID`` (allocated with a
+lock file, so concurrent pytest processes on one machine never share one) and
+localhost-only discovery. Nodes run as separate processes through
+``wmr_sim.graph.NodeGraph`` and are stopped at teardown; their logs are
+printed when a test fails.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Callable, Iterator
+
+import pytest
+
+from wmr_sim.graph import NodeGraph
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+_DOMAIN_LOCK_DIR = Path('/tmp/wmr-ros-domains')
+_DOMAIN_RANGE = range(1, 231)
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('MPLBACKEND', 'Agg')
+
+
+class DomainLease:
+    """An exclusive lease on one ROS_DOMAIN_ID, held through an flock'ed file."""
+
+    def __init__(self) -> None:
+        _DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        start = (os.getpid() * 7) % len(_DOMAIN_RANGE)
+        for offset in range(len(_DOMAIN_RANGE)):
+            domain = _DOMAIN_RANGE[(start + offset) % len(_DOMAIN_RANGE)]
+            handle = open(_DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')  # noqa: SIM115
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                continue
+            self.domain_id = domain
+            self._handle = handle
+            return
+        raise RuntimeError('no free ROS_DOMAIN_ID: every lock in /tmp/wmr-ros-domains is held')
+
+    def release(self) -> None:
+        fcntl.flock(self._handle, fcntl.LOCK_UN)
+        self._handle.close()
+
+
+@pytest.fixture
+def ros_domain() -> Iterator[int]:
+    """A ROS_DOMAIN_ID no other test on this machine is using right now."""
+    lease = DomainLease()
+    try:
+        yield lease.domain_id
+    finally:
+        lease.release()
+
+
+@pytest.fixture
+def graph(request: pytest.FixtureRequest, ros_domain: int, tmp_path: Path) -> Iterator[NodeGraph]:
+    """Start nodes as processes in an isolated domain; all are stopped at teardown."""
+    node_graph = NodeGraph(tmp_path / 'logs', domain_id=ros_domain)
+    try:
+        yield node_graph
+    finally:
+        node_graph.stop_all()
+        report = getattr(request.node, 'rep_call', None)
+        if report is not None and report.failed:
+            for process in node_graph.processes:
+                print(f'----- {process.label} (exit {process.returncode}) -----')
+                print(process.output()[-4000:])
+
+
+@pytest.hookimpl(tryfirst=True, hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Iterator[None]:
+    outcome = yield
+    report = outcome.get_result()
+    setattr(item, f'rep_{report.when}', report)
+
+
+class RosProbe:
+    """An rclpy node in the test process, in the graph's domain, spun in a thread."""
+
+    def __init__(self, domain_id: int, name: str = 'test_probe') -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except (ExternalShutdownException, Exception):  # context shut down under us
+            pass
+
+    def wait_for(self, predicate: Callable[[], bool], timeout: float,
+                 what: str = 'condition') -> None:
+        """Poll ``predicate`` until true; fail the test with ``what`` after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.02)
+        raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+
+    def wait_for_nodes(self, names: list[str], timeout: float = 20.0) -> None:
+        """Wait until every node name (without namespace) is visible in the graph."""
+        def present() -> bool:
+            found = {name for name, _ns in self.node.get_node_names_and_namespaces()}
+            return set(names) <= found
+        self.wait_for(present, timeout, f'nodes {names}')
+
+    def call(self, client, request, timeout: float = 30.0):
+        """Call a service synchronously from the test thread."""
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise AssertionError(f'service {client.srv_name} not available after {timeout} s')
+        future = client.call_async(request)
+        self.wait_for(future.done, timeout, f'response from {client.srv_name}')
+        return future.result()
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=2.0)
+        self.executor.shutdown()
+
+
+@pytest.fixture
+def ros_probe(ros_domain: int) -> Iterator[RosProbe]:
+    """An in-process rclpy node in the same domain as the ``graph`` fixture."""
+    probe = RosProbe(ros_domain)
+    try:
+        yield probe
+    finally:
+        probe.close()
