@@ -1,0 +1,190 @@
+"""Batch simulator: motors + kinematics stepped in-process at a fixed physics step.
+
+Deterministic and fast (no ROS): the same motor (``wmr_sim.motor``) and kinematics
+(``wmr_sim.kinematics``) functions the ``motor`` and ``robot`` nodes use. A controller callable
+is sampled every ``control_period`` and its command held (zero-order hold) until the next
+sample, through the same driver, saturation and motor model as in the nodes.
+
+    result = simulate(controller, 10.0)
+    result.x[-1], result.y[-1], result.theta[-1]
+
+The node graph applies a command computed at tick t_k from the start of the next tick (see
+docs/architecture.md, "Timing"); ``command_latency=CLOCK_PERIOD`` reproduces that here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from wmr_sim.kinematics import Pose, integrate_arcs
+from wmr_sim.motor import DcMotor
+from wmr_sim.params import PHYSICS_STEP, THESIS_ROBOT, RobotParams
+
+__all__ = ['Controller', 'SimResult', 'StopCondition', 'simulate', 'steps_in']
+
+# controller(t [s], pose (x [m], y [m], theta [rad]), measured (v_left, v_right) [m/s])
+#   -> commanded (v_left, v_right) [m/s]
+Controller = Callable[[float, Pose, tuple[float, float]], tuple[float, float]]
+StopCondition = Callable[[float, Pose], bool]
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Time series of a run, one sample per physics step including t = 0."""
+
+    t: np.ndarray  # [s]
+    x: np.ndarray  # [m]
+    y: np.ndarray  # [m]
+    theta: np.ndarray  # [rad], continuous (not wrapped)
+    v_left: np.ndarray  # [m/s] actual wheel rim speeds
+    v_right: np.ndarray  # [m/s]
+    cmd_left: np.ndarray  # [m/s] command held at each sample
+    cmd_right: np.ndarray  # [m/s]
+    angle_left: np.ndarray  # [rad] wheel angles (what the motor nodes publish as position)
+    angle_right: np.ndarray  # [rad]
+
+    @property
+    def final_pose(self) -> Pose:
+        return float(self.x[-1]), float(self.y[-1]), float(self.theta[-1])
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def steps_in(duration: float, step: float, what: str = 'duration') -> int:
+    """Number of whole ``step``s in ``duration`` [s]; ValueError unless it is a multiple."""
+    count = round(duration / step)
+    if count < 1 or abs(count * step - duration) > 1e-9 * max(1.0, abs(duration)):
+        raise ValueError(f'{what} ({duration!r} s) must be a positive multiple of the '
+                         f'physics step ({step!r} s)')
+    return count
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+        raise ValueError(f'{name} must be a positive finite number of seconds, got {value!r}')
+
+
+def _command(value: object, t: float) -> tuple[float, float]:
+    """The controller's (left, right) command [m/s], checked."""
+    try:
+        left, right = value  # type: ignore[misc]
+        left, right = float(left), float(right)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'controller must return (left, right) wheel speeds in m/s; at '
+                         f't={t:.6f} s it returned {value!r}') from error
+    if not (math.isfinite(left) and math.isfinite(right)):
+        raise ValueError(f'controller returned a non-finite command ({left!r}, {right!r}) '
+                         f'at t={t:.6f} s')
+    return left, right
+
+
+def simulate(controller: Controller, duration: float, *,
+             params: RobotParams = THESIS_ROBOT,
+             initial_pose: Pose = (0.0, 0.0, 0.0),
+             physics_step: float = PHYSICS_STEP,
+             control_period: float = 0.01,
+             stop: Optional[StopCondition] = None,
+             command_latency: float = 0.0) -> SimResult:
+    """Run ``controller`` on the simulated robot for ``duration`` [s] of simulated time.
+
+    Args:
+        controller: called at t = 0, control_period, 2 control_period, ... with the pose and the
+            measured wheel rim speeds at t; returns the commanded (left, right) rim speeds
+            [m/s], held until the next call.
+        duration: simulated time [s], rounded up to a whole number of physics steps.
+        params: robot geometry and motor model.
+        initial_pose: (x [m], y [m], theta [rad]) at t = 0; the wheels start at rest.
+        physics_step: integration step [s] of motors and kinematics.
+        control_period: controller sampling period [s], a multiple of ``physics_step``.
+        stop: ``stop(t, pose) -> bool`` evaluated at every control instant after the controller
+            call; True ends the run there.
+        command_latency: delay [s] (a multiple of ``physics_step``) between a controller call and
+            its command reaching the motors; 0 by default, ``CLOCK_PERIOD`` in the node graph.
+
+    Raises:
+        ValueError: bad arguments, or the controller returned something that is not two finite
+            numbers.
+    """
+    _check_positive('duration', duration)
+    _check_positive('physics_step', physics_step)
+    _check_positive('control_period', control_period)
+    if not (math.isfinite(command_latency) and command_latency >= 0.0):
+        raise ValueError(f'command_latency must be >= 0 s, got {command_latency!r}')
+    pose = tuple(float(value) for value in initial_pose)
+    if len(pose) != 3 or not all(math.isfinite(value) for value in pose):
+        raise ValueError(f'initial_pose must be three finite numbers (x, y, theta), got {initial_pose!r}')
+    total = max(1, int(math.ceil(duration / physics_step - 1e-9)))
+    period = steps_in(control_period, physics_step, 'control_period')
+    latency = 0 if command_latency == 0.0 else steps_in(command_latency, physics_step,
+                                                        'command_latency')
+
+    left_motor, right_motor = DcMotor(params, physics_step), DcMotor(params, physics_step)
+    radius, separation = params.wheel_radius, params.wheel_separation
+    t = np.arange(total + 1) * physics_step
+    x, y, theta = (np.empty(total + 1) for _ in range(3))
+    states = {side: np.empty((total + 1, left_motor.size)) for side in ('left', 'right')}
+    commands = np.zeros((total + 1, 2))
+    x[0], y[0], theta[0] = pose
+    states['left'][0] = left_motor.initial_state()
+    states['right'][0] = right_motor.initial_state()
+
+    held = (0.0, 0.0)  # command in force [m/s]
+    pending: deque[tuple[int, tuple[float, float]]] = deque()  # (sample it applies at, command)
+    end = total
+    for start in range(0, total, period):
+        now = float(t[start])
+        sample_pose = (float(x[start]), float(y[start]), float(theta[start]))
+        measured = (radius * float(states['left'][start, -2]),
+                    radius * float(states['right'][start, -2]))
+        pending.append((start + latency, _command(controller(now, sample_pose, measured), now)))
+        if stop is not None and stop(now, sample_pose):
+            while pending and pending[0][0] <= start:
+                held = pending.popleft()[1]
+            commands[start] = held
+            end = start
+            break
+        stop_at = min(start + period, total)
+        segment = start
+        while segment < stop_at:
+            while pending and pending[0][0] <= segment:
+                held = pending.popleft()[1]
+            until = stop_at if not pending else min(stop_at, max(pending[0][0], segment + 1))
+            count = until - segment
+            for side, motor, setpoint in (('left', left_motor, held[0]),
+                                          ('right', right_motor, held[1])):
+                states[side][segment + 1:until + 1] = motor.advance(
+                    states[side][segment], motor.voltage(setpoint), count)
+            left_travel = radius * np.diff(states['left'][segment:until + 1, -1])
+            right_travel = radius * np.diff(states['right'][segment:until + 1, -1])
+            start_pose = (float(x[segment]), float(y[segment]), float(theta[segment]))
+            (x[segment + 1:until + 1], y[segment + 1:until + 1],
+             theta[segment + 1:until + 1]) = integrate_arcs(start_pose, left_travel,
+                                                            right_travel, separation)
+            commands[segment:until] = held
+            segment = until
+    else:
+        while pending and pending[0][0] <= total:
+            held = pending.popleft()[1]
+        commands[total] = held
+
+    keep = slice(0, end + 1)
+    return SimResult(
+        t=t[keep], x=x[keep], y=y[keep], theta=theta[keep],
+        v_left=radius * states['left'][keep, -2], v_right=radius * states['right'][keep, -2],
+        cmd_left=commands[keep, 0].copy(), cmd_right=commands[keep, 1].copy(),
+        angle_left=states['left'][keep, -1].copy(), angle_right=states['right'][keep, -1].copy())
+
+
+if __name__ == '__main__':
+    def spiral(t: float, pose: Pose, wheel_speeds: tuple[float, float]) -> tuple[float, float]:
+        return 1.0, 1.0 + 0.1 * t
+
+    run = simulate(spiral, 5.0)
+    print(f'{len(run)} samples; final pose x={run.x[-1]:.4f} m y={run.y[-1]:.4f} m '
+          f'theta={run.theta[-1]:.4f} rad')
