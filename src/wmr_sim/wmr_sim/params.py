@@ -36,7 +36,7 @@ class RobotParams:
     """A differential-drive robot with two identical DC-motor wheels (eq. 3.9, 3.25-3.28)."""
 
     # geometry (no value in the thesis; calibrated by wmr_control)
-    wheel_separation: float = 0.4  # [m] L, distance between the two wheels (eq. 3.3)
+    wheel_separation: float = 0.5  # [m] L, distance between the two wheels (eq. 3.3)
     wheel_radius: float = 0.1  # [m] r, nominal radius of each wheel
 
     # driver (speed saturation, fig. 3.14; voltage saturation, off by default)
