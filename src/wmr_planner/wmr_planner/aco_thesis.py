@@ -1,0 +1,223 @@
+"""The thesis's ACO, as written (section 3.3, eq. 3.31-3.33), to set beside tables 4.7-4.11.
+
+Every iteration ``ants`` ants start at the start cell. At cell i an ant picks the next cell j
+among its neighbours N (the 8 neighbours and, as the thesis's list on its line ~824 has it,
+the current cell itself; cells outside the map or blocked are not in N, and diagonals do not
+cut corners) with probability proportional to eq. 3.31,
+
+    phi_ij = tau_j / sum_{l in N} tau_l + alpha * d_ij,
+
+clipped at 0 (the dot product can be negative), where ``d_ij`` is the dot product of the
+unit step i -> j with the unit vector from i to the goal (0 for staying). Ants may revisit
+cells. An ant that has not reached the goal after ``max_steps`` steps (staying counts) has
+L = infinity and deposits nothing. When the whole colony has finished, the map evaporates and
+every successful ant k deposits ``1 / L_k`` [1/m] once on each cell of its tour (eq. 3.32,
+3.33). As in the thesis ("the final output (path lengths) based on the last iteration") the
+result is the shortest tour of the last iteration, loops included (the best earlier tour if the
+last iteration had no successful ant). The parameters the thesis does not state are chosen in
+docs/thesis-notes.md.
+
+    python -m wmr_planner.aco_thesis   # one run on the default thesis scenario
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from wmr_planner.aco import _COST, _DX, _DY, _can_step, _uniform, seed_state
+from wmr_planner.errors import NoValidPath, PlannerTimedOut
+from wmr_planner.grid import Cell, PlanningGrid
+from wmr_planner.result import Budget, PlanResult
+
+__all__ = ['ThesisAcoParams', 'plan']
+
+NAME = 'aco_thesis'
+
+
+@dataclass(frozen=True)
+class ThesisAcoParams:
+    """Parameters of the thesis's ACO (node parameters ``aco_thesis.*``).
+
+    Attributes:
+        ants: ants per iteration (m of eq. 3.32).
+        max_iterations: colony iterations; the thesis runs them all.
+        alpha: scale of the global (goal direction) term of eq. 3.31.
+        rho: pheromone forgetting parameter of eq. 3.32, 0 < rho < 1.
+        tau0: initial pheromone on every cell.
+        max_steps: steps an ant may take ("50 or 100 steps, for example").
+        include_current_cell: the neighbour list contains the current cell (thesis line ~824).
+    """
+
+    ants: int = 20
+    max_iterations: int = 100
+    alpha: float = 0.1
+    rho: float = 0.1
+    tau0: float = 0.1
+    max_steps: int = 100
+    include_current_cell: bool = True
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.ants >= 1, f'ants must be >= 1, got {self.ants}'),
+            (self.max_iterations >= 1, f'max_iterations must be >= 1, got {self.max_iterations}'),
+            (0.0 <= self.alpha <= 100.0, f'alpha must be in [0, 100], got {self.alpha}'),
+            (0.0 < self.rho < 1.0, f'rho must be in (0, 1), got {self.rho}'),
+            (self.tau0 > 0.0, f'tau0 must be > 0, got {self.tau0}'),
+            (1 <= self.max_steps <= 1_000_000, f'max_steps must be in 1..1e6, got {self.max_steps}'),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ValueError(message)
+
+
+@njit(cache=True, nogil=True)
+def _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps, stay, rng, tour):
+    """One ant (eq. 3.31). Returns (cell count, length [cells]); count 0 = goal not reached."""
+    phi = np.empty(9)
+    gx, gy = goal % width, goal // width
+    tour[0] = start
+    n = 1
+    length = 0.0
+    c = start
+    for _step in range(max_steps):
+        cx, cy = c % width, c // width
+        ux, uy = gx - cx, gy - cy
+        norm = np.sqrt(ux * ux + uy * uy)
+        ux, uy = ux / norm, uy / norm
+        local = 0.0  # sum of tau over N
+        for k in range(8):
+            phi[k] = -1.0  # marks "not in N"
+            if _can_step(free, width, height, cx, cy, _DX[k], _DY[k]):
+                phi[k] = 0.0
+                local += tau[(cy + _DY[k]) * width + cx + _DX[k]]
+        phi[8] = -1.0
+        if stay:
+            phi[8] = 0.0
+            local += tau[c]
+        total = 0.0
+        for k in range(9):
+            if phi[k] < 0.0:
+                phi[k] = 0.0
+                continue
+            if k == 8:
+                value = tau[c] / local  # staying: zero step, zero dot product
+            else:
+                j = (cy + _DY[k]) * width + cx + _DX[k]
+                dot = (_DX[k] * ux + _DY[k] * uy) / _COST[k]
+                value = tau[j] / local + alpha * dot  # eq. 3.31
+            phi[k] = max(value, 0.0)
+            total += phi[k]
+        if total <= 0.0:
+            return 0, np.inf  # walled in: no admissible move
+        pick = _uniform(rng) * total
+        chosen = -1
+        for k in range(9):
+            if phi[k] > 0.0:
+                chosen = k
+                pick -= phi[k]
+                if pick < 0.0:
+                    break
+        if chosen == 8:
+            continue  # stayed: a step spent, no length, nothing appended
+        c = (cy + _DY[chosen]) * width + cx + _DX[chosen]
+        length += _COST[chosen]
+        tour[n] = c
+        n += 1
+        if c == goal:
+            return n, length
+    return 0, np.inf
+
+
+@njit(cache=True, nogil=True)
+def _thesis_iteration(free, width, height, start, goal, tau, alpha, rho, resolution, ants,
+                      max_steps, stay, rng, tours, counts, lengths, stamp, first_ant_id):
+    """All ants, then eq. 3.32 (evaporation) and eq. 3.33 (deposit 1/L, L in metres)."""
+    for ant in range(ants):
+        n, length = _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps,
+                                 stay, rng, tours[ant])
+        counts[ant] = n
+        lengths[ant] = length * resolution
+    for k in range(tau.size):
+        tau[k] *= 1.0 - rho
+    for ant in range(ants):
+        if counts[ant] == 0:
+            continue  # L = infinity: no deposit
+        deposit = 1.0 / lengths[ant]
+        ant_id = first_ant_id + ant
+        for k in range(counts[ant]):
+            cell = tours[ant, k]
+            if stamp[cell] != ant_id:  # once per cell of the tour
+                stamp[cell] = ant_id
+                tau[cell] += deposit
+
+
+def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams | None = None,
+         seed: int = 0, budget: Budget | None = None) -> PlanResult:
+    """Run the thesis's colony for ``max_iterations`` (or until the budget ends).
+
+    Raises:
+        NoValidPath: no ant reached the goal within ``max_steps`` in any iteration.
+        PlannerTimedOut: the budget ran out before any ant reached the goal.
+    """
+    params = params or ThesisAcoParams()
+    budget = budget or Budget()
+    width, height = grid.width, grid.height
+    if start == goal:
+        return PlanResult(NAME, np.array([start]), 0.0, 0, budget.elapsed(), 'max_iterations',
+                          np.full((height, width), params.tau0), ())
+    free = np.ascontiguousarray((~grid.blocked).ravel(), dtype=np.uint8)
+    start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
+    tau = np.full(width * height, params.tau0)
+    rng = seed_state(seed)
+    tours = np.empty((params.ants, params.max_steps + 1), dtype=np.int64)
+    counts = np.zeros(params.ants, dtype=np.int64)
+    lengths = np.empty(params.ants)
+    stamp = np.zeros(width * height, dtype=np.int64)
+    best_length, best_tour = np.inf, None  # best so far
+    last_length, last_tour = np.inf, None  # best of the latest iteration
+    history: list[float] = []
+    stop_reason = 'max_iterations'
+    iterations = 0
+    for iteration in range(params.max_iterations):
+        reason = budget.exhausted()
+        if reason:
+            stop_reason = reason
+            break
+        _thesis_iteration(free, width, height, start_index, goal_index, tau, params.alpha,
+                          params.rho, grid.resolution, params.ants, params.max_steps,
+                          params.include_current_cell, rng, tours, counts, lengths, stamp,
+                          iteration * params.ants + 1)
+        iterations += 1
+        last_length, last_tour = np.inf, None
+        if counts.any():
+            ant = int(np.argmin(np.where(counts > 0, lengths, np.inf)))
+            last_length, last_tour = float(lengths[ant]), tours[ant, :counts[ant]].copy()
+            if last_length < best_length:
+                best_length, best_tour = last_length, last_tour
+        history.append(best_length)
+    if last_tour is None:
+        last_length, last_tour = best_length, best_tour
+    if last_tour is None:
+        if stop_reason != 'max_iterations':
+            raise PlannerTimedOut(f'thesis ACO {stop_reason.replace("_", " ")} after '
+                                  f'{iterations} iterations before any ant reached the goal')
+        raise NoValidPath(f'no ant reached the goal within max_steps={params.max_steps} steps '
+                          f'in {iterations} iterations of {params.ants} ants')
+    path = np.stack([last_tour % width, last_tour // width], axis=1)
+    return PlanResult(NAME, path, last_length, iterations, budget.elapsed(), stop_reason,
+                      tau.reshape(height, width).copy(), tuple(history))
+
+
+if __name__ == '__main__':
+    from wmr_planner.maps import thesis_scenario
+
+    scenario = thesis_scenario()
+    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=0.4)
+    result = plan(planning_grid, planning_grid.world_to_cell(*scenario.start),
+                  planning_grid.world_to_cell(*scenario.goal), seed=1)
+    print(f'thesis ACO: {result.length:.4f} m in {len(result.cells)} cells '
+          f'(best over all iterations {min(result.best_lengths):.4f} m), '
+          f'{result.planning_time * 1e3:.1f} ms')

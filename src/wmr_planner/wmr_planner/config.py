@@ -1,0 +1,188 @@
+"""The planner node's parameters as data, and the frozen configuration built from them.
+
+:data:`PARAMETERS` is the one table the node declares from (name, default, description,
+range); :func:`build_config` validates a complete set of values and raises ``ValueError``
+with the reason for the first bad one, which the node's set-parameters callback returns.
+No ROS import here, so the scripts and tests share the same defaults.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from wmr_planner.aco import HEURISTICS, AcoParams
+from wmr_planner.aco_thesis import ThesisAcoParams
+from wmr_planner.astar import AstarParams
+from wmr_planner.errors import InvalidMap
+from wmr_planner.grid import OccupancyGrid, PlanningGrid
+from wmr_planner.maps import load_map_yaml, thesis_scenario
+
+__all__ = ['PARAMETERS', 'Parameter', 'PlannerConfig', 'build_config', 'build_grid',
+           'check_size', 'default_values', 'planning_grid']
+
+DEFAULT_ROBOT_RADIUS = 0.4  # [m] half the ~0.5 m wheel separation plus a margin
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One node parameter: default (its type is the parameter's type), text, inclusive range."""
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+
+
+_ACO = AcoParams()
+_THESIS = ThesisAcoParams()
+
+PARAMETERS: tuple[Parameter, ...] = (
+    Parameter('map_yaml', '', 'Nav2 map_server YAML file; "" = the thesis scenario '
+              '(obstacles, scenario_seed)'),
+    Parameter('obstacles', 5, 'number of circular obstacles of the thesis scenario', 0, 30),
+    Parameter('scenario_seed', 1, 'random seed of the thesis scenario', 0, 2**31 - 1),
+    Parameter('robot_radius', DEFAULT_ROBOT_RADIUS,
+              '[m] obstacles are inflated by this; plans keep this clearance', 0.0, 10.0),
+    Parameter('occupied_threshold', 65, 'map values >= this are obstacles', 1, 100),
+    Parameter('allow_unknown', False, 'plan through unknown (-1) cells'),
+    Parameter('default_planner', 'aco', 'planner used when a request has planner_id ""; '
+              'one of aco, aco_thesis, astar'),
+    Parameter('max_planning_time', 5.0, '[s] time budget of one request', 0.001, 3600.0),
+    Parameter('max_cells', 1_000_000, 'maps with more cells are rejected (INVALID_MAP)',
+              1, 100_000_000),
+    Parameter('smooth', True, 'post-process plans (line of sight, turning points); false: '
+              'the response path is the grid path'),
+    Parameter('shortcut', True, 'when smoothing, shortcut the path by line of sight'),
+    Parameter('aco.ants', _ACO.ants, 'ants per colony iteration', 1, 1000),
+    Parameter('aco.max_iterations', _ACO.max_iterations, 'most colony iterations', 1, 100_000),
+    Parameter('aco.alpha', _ACO.alpha, 'pheromone exponent', 0.0, 20.0),
+    Parameter('aco.beta', _ACO.beta, 'heuristic exponent', 0.0, 20.0),
+    Parameter('aco.rho', _ACO.rho, 'evaporation rate per iteration, 0 < rho < 1', 0.0, 1.0),
+    Parameter('aco.tau_ratio', _ACO.tau_ratio, 'MMAS tau_max / tau_min', 1.0, 1e6),
+    Parameter('aco.stall_iterations', _ACO.stall_iterations,
+              'stop after this many iterations without improvement', 1, 100_000),
+    Parameter('aco.heuristic', _ACO.heuristic,
+              f"distance to the goal, obstacle-unaware: {', '.join(HEURISTICS)}"),
+    Parameter('aco.local_search', _ACO.local_search, "shorten every ant's tour"),
+    Parameter('aco_thesis.ants', _THESIS.ants, 'ants per iteration (eq. 3.32 m)', 1, 1000),
+    Parameter('aco_thesis.max_iterations', _THESIS.max_iterations, 'colony iterations',
+              1, 100_000),
+    Parameter('aco_thesis.alpha', _THESIS.alpha, 'scale of the goal-direction term of eq. 3.31',
+              0.0, 100.0),
+    Parameter('aco_thesis.rho', _THESIS.rho, 'pheromone forgetting parameter of eq. 3.32',
+              0.0, 1.0),
+    Parameter('aco_thesis.tau0', _THESIS.tau0, 'initial pheromone per cell', 1e-9, 1e9),
+    Parameter('aco_thesis.max_steps', _THESIS.max_steps, 'steps an ant may take', 1, 1_000_000),
+    Parameter('aco_thesis.include_current_cell', _THESIS.include_current_cell,
+              'the neighbour list contains the current cell (thesis line ~824)'),
+    Parameter('astar.max_iterations', 0, 'most A* expansions, 0 = no limit', 0, 2**31 - 1),
+)
+
+_PLANNER_NAMES = ('aco', 'aco_thesis', 'astar')
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the node's parameters decide, validated."""
+
+    map_yaml: str
+    obstacles: int
+    scenario_seed: int
+    robot_radius: float
+    occupied_threshold: int
+    allow_unknown: bool
+    default_planner: str
+    max_planning_time: float
+    max_cells: int
+    smooth: bool
+    shortcut: bool
+    aco: AcoParams
+    aco_thesis: ThesisAcoParams
+    astar: AstarParams
+
+    def params_for(self, planner: str):
+        """The parameter dataclass of a planner name (None for an unknown name)."""
+        return {'aco': self.aco, 'aco_thesis': self.aco_thesis, 'astar': self.astar}.get(planner)
+
+    def map_key(self) -> tuple:
+        """The fields that decide the map; when they change the map is rebuilt."""
+        return (self.map_yaml, self.obstacles, self.scenario_seed, self.robot_radius,
+                self.occupied_threshold, self.allow_unknown, self.max_cells)
+
+
+def default_values() -> dict[str, Any]:
+    return {p.name: p.default for p in PARAMETERS}
+
+
+def _section(values: Mapping[str, Any], prefix: str, cls: type):
+    fields = {f.name for f in dataclasses.fields(cls)}
+    return {key[len(prefix) + 1:]: value for key, value in values.items()
+            if key.startswith(prefix + '.') and key[len(prefix) + 1:] in fields}
+
+
+def build_config(values: Mapping[str, Any]) -> PlannerConfig:
+    """Validate a full set of parameter values (missing names take their defaults).
+
+    Raises:
+        ValueError: the first invalid value, with the reason.
+    """
+    merged = default_values()
+    merged.update(values)
+    for parameter in PARAMETERS:
+        value = merged[parameter.name]
+        kind = type(parameter.default)
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = merged[parameter.name] = float(value)
+        if type(value) is not kind:
+            raise ValueError(f'{parameter.name} must be a {kind.__name__}, got {value!r}')
+        if parameter.low is not None and not parameter.low <= value <= parameter.high:
+            raise ValueError(f'{parameter.name} must be in [{parameter.low}, {parameter.high}], '
+                             f'got {value}')
+    if merged['default_planner'] not in _PLANNER_NAMES:
+        raise ValueError(f"default_planner must be one of {', '.join(_PLANNER_NAMES)}, "
+                         f"got '{merged['default_planner']}'")
+    astar_limit = merged['astar.max_iterations']
+    try:
+        aco = AcoParams(**_section(merged, 'aco', AcoParams))
+        aco_thesis = ThesisAcoParams(**_section(merged, 'aco_thesis', ThesisAcoParams))
+    except ValueError as error:
+        raise ValueError(f'invalid ACO parameter: {error}') from None
+    return PlannerConfig(
+        map_yaml=merged['map_yaml'], obstacles=merged['obstacles'],
+        scenario_seed=merged['scenario_seed'], robot_radius=merged['robot_radius'],
+        occupied_threshold=merged['occupied_threshold'], allow_unknown=merged['allow_unknown'],
+        default_planner=merged['default_planner'],
+        max_planning_time=merged['max_planning_time'], max_cells=merged['max_cells'],
+        smooth=merged['smooth'], shortcut=merged['shortcut'], aco=aco, aco_thesis=aco_thesis,
+        astar=AstarParams(astar_limit if astar_limit > 0 else None))
+
+
+def build_grid(config: PlannerConfig) -> PlanningGrid:
+    """The node's own map: the YAML map, or the thesis scenario; inflated by robot_radius.
+
+    Raises:
+        InvalidMap: unreadable map file, or more cells than ``max_cells``.
+    """
+    if config.map_yaml:
+        occupancy = load_map_yaml(config.map_yaml)
+    else:
+        occupancy = thesis_scenario(config.obstacles, config.scenario_seed).occupancy
+    return planning_grid(occupancy, config)
+
+
+def planning_grid(occupancy: OccupancyGrid, config: PlannerConfig) -> PlanningGrid:
+    """Inflate a map with the configured robot; maps over ``max_cells`` are InvalidMap."""
+    check_size(occupancy.width, occupancy.height, config.max_cells)
+    return PlanningGrid(occupancy, config.robot_radius, config.occupied_threshold,
+                        config.allow_unknown)
+
+
+def check_size(width: int, height: int, max_cells: int) -> None:
+    """Raise InvalidMap when a width x height map has more than ``max_cells`` cells."""
+    if width * height > max_cells:
+        raise InvalidMap(f'map of {width} x {height} = {width * height} cells exceeds '
+                         f'max_cells={max_cells}')
+

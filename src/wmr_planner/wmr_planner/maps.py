@@ -1,0 +1,354 @@
+"""Map sources: Nav2 map_server YAML + image, Moving AI ``.map``/``.scen``, circle scenarios.
+
+* :func:`load_map_yaml` follows nav2_map_server's ``loadMapYaml``/``loadMapFromFile``: keys
+  ``image`` (relative to the YAML file), ``resolution``, ``origin`` [x, y, yaw], ``negate``,
+  ``occupied_thresh``, ``free_thresh``, optional ``mode`` (trinary, default; scale; raw). A
+  pixel's shade is the mean of its R, G, B channels (and, in trinary mode only, its alpha) on
+  0..1; ``occ = shade if negate else 1 - shade``; trinary: ``occ > occupied_thresh`` -> 100,
+  ``occ < free_thresh`` -> 0, else -1; scale: like trinary but a pixel that is not fully opaque
+  is -1 and values in between map linearly to 0..100 (rounded half to even, as ``std::rint``);
+  raw: ``round(shade * 255)`` if it lies in 0..100, else -1 (negate ignored). Image row 0 is
+  the top of the map, grid row 0 the bottom.
+* :func:`load_movingai_map` / :func:`load_movingai_scenarios` read the Moving AI grid benchmark
+  (Sturtevant 2012): ``.`` and ``G`` passable, ``@ O T`` blocked; (0, 0) is the top-left.
+* :func:`thesis_scenario` builds the thesis's experiment (section 4.2): a 20 x 20 grid of
+  1 m cells whose centres are the thesis's integer coordinates 1..20, start (1, 1), goal
+  (20, 20), N circular obstacles centred on random grid points (seeded), never covering start
+  or goal.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from wmr_planner.errors import InvalidMap
+from wmr_planner.grid import FREE, OCCUPIED, UNKNOWN, Cell, OccupancyGrid, PlanningGrid
+
+__all__ = [
+    'MAP_MODES',
+    'CircleScenario',
+    'MovingAiScenario',
+    'circle_scenario',
+    'image_to_occupancy',
+    'load_map_yaml',
+    'load_movingai_map',
+    'load_movingai_scenarios',
+    'parse_movingai_map',
+    'thesis_scenario',
+]
+
+MAP_MODES = ('trinary', 'scale', 'raw')
+
+# Thesis section 4.2: start (1, 1), goal (20, 20) on a 20 x 20 map of 1 m cells.
+THESIS_START = (1.0, 1.0)  # [m]
+THESIS_GOAL = (20.0, 20.0)  # [m]
+THESIS_SIZE = 20  # [cells]
+THESIS_RESOLUTION = 1.0  # [m/cell]
+# The figures with the obstacles are missing from the text; circles of 1-2.5 m radius on the
+# 20 m map (see docs/thesis-notes.md).
+THESIS_RADIUS_RANGE = (1.0, 2.5)  # [m]
+# Obstacle circles keep this much more than their radius from start and goal, so the start and
+# goal cells and their neighbours stay free.
+ENDPOINT_CLEARANCE = 1.5  # [m]
+# Robot radius [m] under which thesis scenarios are guaranteed solvable.
+THESIS_CHECK_RADIUS = 0.5
+
+
+# --- Nav2 map_server ----------------------------------------------------------------------
+
+def _yaml_value(doc: dict, key: str, kind: type, source: str):
+    if key not in doc:
+        raise InvalidMap(f"map YAML '{source}' has no '{key}' key")
+    value = doc[key]
+    try:
+        if kind is bool:
+            if isinstance(value, str):
+                raise ValueError
+            return bool(int(value))
+        if kind is float and isinstance(value, bool):
+            raise ValueError
+        return kind(value)
+    except (TypeError, ValueError):
+        raise InvalidMap(f"map YAML '{source}': '{key}' must be a {kind.__name__}, "
+                         f'got {value!r}') from None
+
+
+def image_to_occupancy(pixels: np.ndarray, mode: str = 'trinary', negate: bool = False,
+                       occupied_thresh: float = 0.65, free_thresh: float = 0.25) -> np.ndarray:
+    """Occupancy values (height, width) int8 of an image, rows flipped so row 0 is the bottom.
+
+    Args:
+        pixels: (rows, cols) grey or (rows, cols, channels) RGB/RGBA array, values 0..1.
+        mode: 'trinary', 'scale' or 'raw' (nav2_map_server's MapMode).
+        negate: white is occupied instead of free (ignored in raw mode, as in Nav2).
+        occupied_thresh, free_thresh: thresholds on the occupancy probability, 0..1.
+    """
+    if mode not in MAP_MODES:
+        raise InvalidMap(f"map mode must be one of {', '.join(MAP_MODES)}, got '{mode}'")
+    pixels = np.asarray(pixels, dtype=float)
+    if pixels.ndim == 2:
+        pixels = pixels[:, :, None]
+    if pixels.ndim != 3 or pixels.shape[2] not in (1, 2, 3, 4):
+        raise InvalidMap(f'image must be grey, grey+alpha, RGB or RGBA, got shape {pixels.shape}')
+    channels = pixels.shape[2]
+    has_alpha = channels in (2, 4)
+    colour = pixels[:, :, :channels - 1] if has_alpha else pixels
+    colour = np.repeat(colour, 3, axis=2) if colour.shape[2] == 1 else colour
+    alpha = pixels[:, :, -1] if has_alpha else np.ones(pixels.shape[:2])
+    if mode == 'trinary' and has_alpha:
+        shade = (colour.sum(axis=2) + alpha) / 4.0  # Nav2 averages alpha in, trinary only
+    else:
+        shade = colour.mean(axis=2)
+    occ = shade if negate else 1.0 - shade
+    if mode == 'raw':
+        value = np.round(shade * 255.0)
+        cells = np.where((value >= FREE) & (value <= OCCUPIED), value, UNKNOWN)
+    else:
+        cells = np.full(shade.shape, UNKNOWN, dtype=float)
+        if mode == 'scale':
+            between = np.rint((occ - free_thresh) / (occupied_thresh - free_thresh) * 100.0)
+            cells = np.where((occ >= free_thresh) & (occ <= occupied_thresh), between, cells)
+        cells = np.where(occ > occupied_thresh, OCCUPIED, cells)
+        cells = np.where(occ < free_thresh, FREE, cells)
+        if mode == 'scale':
+            cells = np.where(alpha < 1.0, UNKNOWN, cells)
+    return np.ascontiguousarray(cells[::-1].astype(np.int8))
+
+
+def _read_image(path: Path) -> np.ndarray:
+    """Pixels of an image file on 0..1: (rows, cols) or (rows, cols, channels)."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as image:
+            image.load()
+            if image.mode in ('I;16', 'I;16B', 'I;16L', 'I'):
+                return np.asarray(image, dtype=float) / 65535.0
+            if image.mode in ('1', 'L', 'LA', 'RGB', 'RGBA'):
+                converted = image.convert('L') if image.mode == '1' else image
+            elif image.mode == 'P':
+                converted = image.convert('RGBA' if 'transparency' in image.info else 'RGB')
+            else:
+                converted = image.convert('RGBA' if 'A' in image.mode else 'RGB')
+            return np.asarray(converted, dtype=float) / 255.0
+    except FileNotFoundError:
+        raise InvalidMap(f"map image '{path}' does not exist") from None
+    except (UnidentifiedImageError, OSError, ValueError) as error:
+        raise InvalidMap(f"map image '{path}' could not be read: {error}") from None
+
+
+def load_map_yaml(path: str | os.PathLike[str]) -> OccupancyGrid:
+    """Load a Nav2 map_server map (YAML + PGM/PNG/...) as an :class:`OccupancyGrid`.
+
+    Raises:
+        InvalidMap: missing or malformed keys, unreadable image, rotated origin.
+    """
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise InvalidMap(f"map YAML '{path}' does not exist") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
+        raise InvalidMap(f"map YAML '{path}' could not be read: {error}") from None
+    if not isinstance(doc, dict):
+        raise InvalidMap(f"map YAML '{path}' is not a mapping of keys")
+    image = _yaml_value(doc, 'image', str, str(path))
+    if not image:
+        raise InvalidMap(f"map YAML '{path}': the image tag is empty")
+    resolution = _yaml_value(doc, 'resolution', float, str(path))
+    origin = doc.get('origin')
+    if origin is None:
+        raise InvalidMap(f"map YAML '{path}' has no 'origin' key")
+    if not isinstance(origin, (list, tuple)) or len(origin) != 3:
+        raise InvalidMap(f"map YAML '{path}': 'origin' must be [x, y, yaw], got {origin!r}")
+    try:
+        origin = [float(v) for v in origin]
+    except (TypeError, ValueError):
+        raise InvalidMap(f"map YAML '{path}': 'origin' must be numbers, got {origin!r}") from None
+    if not all(math.isfinite(v) for v in origin):
+        raise InvalidMap(f"map YAML '{path}': 'origin' must be finite, got {origin!r}")
+    if abs(origin[2]) > 1e-12:
+        raise InvalidMap(f"map YAML '{path}': rotated maps are not supported "
+                         f'(origin yaw {origin[2]} rad, must be 0)')
+    free_thresh = _yaml_value(doc, 'free_thresh', float, str(path))
+    occupied_thresh = _yaml_value(doc, 'occupied_thresh', float, str(path))
+    if not 0.0 <= free_thresh < occupied_thresh <= 1.0:
+        raise InvalidMap(f"map YAML '{path}': need 0 <= free_thresh < occupied_thresh <= 1, "
+                         f'got {free_thresh} and {occupied_thresh}')
+    negate = _yaml_value(doc, 'negate', bool, str(path))
+    mode = str(doc.get('mode', 'trinary'))
+    image_path = Path(image) if os.path.isabs(image) else path.parent / image
+    cells = image_to_occupancy(_read_image(image_path), mode, negate, occupied_thresh, free_thresh)
+    return OccupancyGrid(cells, resolution, (origin[0], origin[1]))
+
+
+# --- Moving AI ------------------------------------------------------------------------------
+
+_MOVINGAI_PASSABLE = frozenset('.G')
+_MOVINGAI_BLOCKED = frozenset('@OT')
+
+
+@dataclass(frozen=True)
+class MovingAiScenario:
+    """One line of a Moving AI ``.scen`` file, cells in grid convention (row 0 at the bottom)."""
+
+    bucket: int
+    map_name: str
+    start: Cell  # (ix, iy)
+    goal: Cell  # (ix, iy)
+    optimal_length: float  # [cells] diagonal sqrt(2), no corner cutting
+
+
+def parse_movingai_map(text: str, source: str = '<string>') -> OccupancyGrid:
+    """An :class:`OccupancyGrid` (1 m cells, origin (0, 0)) from ``.map`` text."""
+    lines = text.splitlines()
+    header: dict[str, str] = {}
+    row = 0
+    while row < len(lines) and lines[row].strip().lower() != 'map':
+        parts = lines[row].split()
+        if len(parts) == 2:
+            header[parts[0].lower()] = parts[1]
+        elif parts:
+            raise InvalidMap(f"Moving AI map '{source}': bad header line {row + 1}: {lines[row]!r}")
+        row += 1
+    if row == len(lines):
+        raise InvalidMap(f"Moving AI map '{source}': no 'map' line")
+    try:
+        height, width = int(header['height']), int(header['width'])
+    except (KeyError, ValueError):
+        raise InvalidMap(f"Moving AI map '{source}': header needs integer 'height' and 'width'") \
+            from None
+    if header.get('type', 'octile') != 'octile':
+        raise InvalidMap(f"Moving AI map '{source}': type must be octile, got {header['type']!r}")
+    body = [line.rstrip('\r\n') for line in lines[row + 1:row + 1 + height]]
+    if len(body) != height or any(len(line) != width for line in body) or width <= 0:
+        raise InvalidMap(f"Moving AI map '{source}': expected {height} rows of {width} characters")
+    symbols = set(''.join(body))
+    unknown = symbols - _MOVINGAI_PASSABLE - _MOVINGAI_BLOCKED
+    if unknown:
+        raise InvalidMap(f"Moving AI map '{source}': unsupported terrain {sorted(unknown)} "
+                         '(only . G passable and @ O T blocked are supported)')
+    top_down = np.array([[OCCUPIED if c in _MOVINGAI_BLOCKED else FREE for c in line]
+                         for line in body], dtype=np.int8)
+    return OccupancyGrid(top_down[::-1], 1.0, (0.0, 0.0))
+
+
+def load_movingai_map(path: str | os.PathLike[str]) -> OccupancyGrid:
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise InvalidMap(f"Moving AI map '{path}' could not be read: {error}") from None
+    return parse_movingai_map(text, str(path))
+
+
+def load_movingai_scenarios(path: str | os.PathLike[str]) -> list[MovingAiScenario]:
+    """Every scenario of a ``.scen`` file; lines without 9 tab-separated fields are skipped."""
+    try:
+        lines = Path(path).read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as error:
+        raise InvalidMap(f"Moving AI scenarios '{path}' could not be read: {error}") from None
+    scenarios = []
+    for number, line in enumerate(lines, start=1):
+        fields = line.split('\t')
+        if len(fields) != 9:
+            continue
+        try:
+            bucket, height = int(fields[0]), int(fields[3])
+            sx, sy, gx, gy = (int(v) for v in fields[4:8])
+            optimal = float(fields[8])
+        except ValueError:
+            raise InvalidMap(f"Moving AI scenarios '{path}' line {number}: bad numbers") from None
+        scenarios.append(MovingAiScenario(bucket, fields[1], (sx, height - 1 - sy),
+                                          (gx, height - 1 - gy), optimal))
+    return scenarios
+
+
+# --- Circle scenarios (the thesis's experiment) ------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class CircleScenario:
+    """A map of circular obstacles with its start and goal."""
+
+    occupancy: OccupancyGrid
+    start: tuple[float, float]  # [m] map frame
+    goal: tuple[float, float]  # [m] map frame
+    circles: tuple[tuple[float, float, float], ...]  # (x, y, radius) [m]
+
+
+def rasterise_circles(width: int, height: int, resolution: float, origin: tuple[float, float],
+                      circles) -> np.ndarray:
+    """Occupancy (height, width): a cell is occupied when its centre lies inside a circle."""
+    xs = origin[0] + (np.arange(width) + 0.5) * resolution
+    ys = origin[1] + (np.arange(height) + 0.5) * resolution
+    x, y = np.meshgrid(xs, ys)
+    data = np.full((height, width), FREE, dtype=np.int8)
+    for cx, cy, radius in circles:
+        data[np.hypot(x - cx, y - cy) <= radius] = OCCUPIED
+    return data
+
+
+def circle_scenario(width: int, height: int, obstacles: int, seed: int, *,
+                    start: tuple[float, float], goal: tuple[float, float],
+                    radius_range: tuple[float, float], resolution: float = 1.0,
+                    origin: tuple[float, float] = (0.0, 0.0), robot_radius: float = 0.0,
+                    require_path: bool = True, max_attempts: int = 1000) -> CircleScenario:
+    """Random circles: centres at cell centres drawn uniformly, radii uniform in ``radius_range``.
+
+    No circle comes within its radius + ``ENDPOINT_CLEARANCE`` of start or goal. With
+    ``require_path``, obstacle sets that disconnect start from goal (on the grid inflated by
+    ``robot_radius``) are drawn again from the same random stream, so a seed names one map.
+    """
+    if obstacles < 0:
+        raise ValueError(f'obstacles must be >= 0, got {obstacles}')
+    low, high = radius_range
+    if not 0.0 < low <= high:
+        raise ValueError(f'radius_range must satisfy 0 < low <= high, got {radius_range}')
+    rng = np.random.default_rng(seed)
+    for _attempt in range(max_attempts):
+        circles = []
+        while len(circles) < obstacles:
+            ix, iy = rng.integers(0, width), rng.integers(0, height)
+            cx, cy = origin[0] + (ix + 0.5) * resolution, origin[1] + (iy + 0.5) * resolution
+            radius = rng.uniform(low, high)
+            if min(math.dist((cx, cy), start), math.dist((cx, cy), goal)) \
+                    < radius + ENDPOINT_CLEARANCE:
+                continue
+            circles.append((float(cx), float(cy), float(radius)))
+        data = rasterise_circles(width, height, resolution, origin, circles)
+        occupancy = OccupancyGrid(data, resolution, origin)
+        scenario = CircleScenario(occupancy, start, goal, tuple(circles))
+        if not require_path:
+            return scenario
+        grid = PlanningGrid(occupancy, robot_radius)
+        a, b = grid.world_to_cell(*start), grid.world_to_cell(*goal)
+        if grid.is_free(a) and grid.is_free(b) and grid.connected(a, b):
+            return scenario
+    raise RuntimeError(f'no connected map with {obstacles} circles after {max_attempts} draws')
+
+
+def thesis_scenario(obstacles: int = 5, seed: int = 1, *,
+                    radius_range: tuple[float, float] = THESIS_RADIUS_RANGE) -> CircleScenario:
+    """The thesis's map: 20 x 20 cells of 1 m, cell (i, j) centred at (i + 1, j + 1) m.
+
+    The origin is (0.5, 0.5) m so the thesis's integer coordinates are cell centres; start
+    (1, 1) is cell (0, 0), goal (20, 20) is cell (19, 19). The map depends only on
+    ``obstacles`` and ``seed``: it is redrawn until start and goal connect for any robot
+    radius up to half a cell (THESIS_CHECK_RADIUS), which on 1 m cells inflates nothing.
+    """
+    return circle_scenario(THESIS_SIZE, THESIS_SIZE, obstacles, seed,
+                           start=THESIS_START, goal=THESIS_GOAL, radius_range=radius_range,
+                           resolution=THESIS_RESOLUTION, origin=(0.5, 0.5),
+                           robot_radius=THESIS_CHECK_RADIUS)
+
+
+if __name__ == '__main__':
+    scenario = thesis_scenario()
+    for row in scenario.occupancy.data[::-1]:
+        print(''.join('#' if v == OCCUPIED else '.' for v in row))
+    print('circles (x, y, r) [m]:', [tuple(round(v, 2) for v in c) for c in scenario.circles])

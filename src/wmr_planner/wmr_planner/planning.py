@@ -1,0 +1,130 @@
+"""From map-frame poses to a drivable plan: checks, the planner registry, post-processing.
+
+:func:`plan_path` is what the node, the scripts and the benchmarks call. It checks the request
+cheaply before any search (planner name, finite poses inside the map, free start and goal
+cells, start and goal in one connected region), runs the named planner on the grid, and turns
+its cells into points: the exact start, the centres of the cells in between, the exact goal.
+Those points are then smoothed (line-of-sight shortcutting and reduction to turning points,
+both on by default) into the plan the robot drives.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from wmr_planner import aco, aco_thesis, astar
+from wmr_planner.errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, NoValidPath,
+                                StartOccupied, StartOutsideMap)
+from wmr_planner.grid import PlanningGrid
+from wmr_planner.result import Budget, PlanResult
+from wmr_planner.smoothing import polyline_length, smooth
+
+__all__ = ['PLANNERS', 'Plan', 'PlannerSpec', 'plan_path']
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """A registered planner: its ``plan`` function and its parameter dataclass."""
+
+    plan: Callable[..., PlanResult]
+    params: type
+
+
+# Every planner has the same entry: plan(grid, start_cell, goal_cell, *, params, seed, budget).
+PLANNERS: dict[str, PlannerSpec] = {
+    'aco': PlannerSpec(aco.plan, aco.AcoParams),
+    'aco_thesis': PlannerSpec(aco_thesis.plan, aco_thesis.ThesisAcoParams),
+    'astar': PlannerSpec(astar.plan, astar.AstarParams),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A plan in the map frame.
+
+    Attributes:
+        points: (n, 2) [m] the path the robot drives (smoothed unless smoothing was off).
+        length: [m] polyline length of ``points``.
+        raw_points: (m, 2) [m] exact start, cell centres, exact goal, before smoothing.
+        raw_length: [m] length of the 8-connected grid path (cell centre to cell centre).
+        result: the planner's own result (cells, iterations, pheromone...).
+    """
+
+    points: np.ndarray
+    length: float
+    raw_points: np.ndarray
+    raw_length: float
+    result: PlanResult
+
+
+def _cell_of(grid: PlanningGrid, pose: tuple[float, float], what: str,
+             outside: type) -> tuple[int, int]:
+    x, y = (float(v) for v in pose)
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise outside(f'{what} ({x}, {y}) is not a finite position')
+    cell = grid.world_to_cell(x, y)
+    if not grid.contains_cell(cell):
+        ox, oy = grid.occupancy.origin
+        raise outside(f'{what} ({x:.3f}, {y:.3f}) m is outside the map, which spans '
+                      f'x [{ox:.3f}, {ox + grid.width * grid.resolution:.3f}] and '
+                      f'y [{oy:.3f}, {oy + grid.height * grid.resolution:.3f}] m')
+    return cell
+
+
+def _check_free(grid: PlanningGrid, cell: tuple[int, int], pose, what: str,
+                occupied: type) -> None:
+    if grid.blocked[cell[1], cell[0]]:
+        why = 'an obstacle' if grid.lethal[cell[1], cell[0]] else \
+            f'within robot_radius={grid.robot_radius} m of an obstacle'
+        raise occupied(f'{what} ({pose[0]:.3f}, {pose[1]:.3f}) m is in cell {cell}, which is {why}')
+
+
+def plan_path(grid: PlanningGrid, start: tuple[float, float], goal: tuple[float, float], *,
+              planner: str = 'aco', params: Any | None = None, seed: int = 0,
+              budget: Budget | None = None, smooth_path: bool = True,
+              shortcut: bool = True) -> Plan:
+    """Plan from ``start`` to ``goal`` (map-frame positions [m]) with the named planner.
+
+    Args:
+        planner: a key of :data:`PLANNERS`.
+        params: that planner's parameter dataclass (None = its defaults).
+        seed: random seed of stochastic planners; the same seed gives the same plan.
+        budget: time limit and stop callable (None = unlimited).
+        smooth_path: post-process the points (False: ``points`` are the raw points).
+        shortcut: when smoothing, shortcut by line of sight before the turning-point reduction.
+
+    Raises:
+        PlannerError: one subclass per failure (see :mod:`wmr_planner.errors`).
+    """
+    spec = PLANNERS.get(planner)
+    if spec is None:
+        raise InvalidPlanner(f"unknown planner '{planner}'; available: {', '.join(PLANNERS)}")
+    if params is not None and not isinstance(params, spec.params):
+        raise InvalidPlanner(f"planner '{planner}' takes {spec.params.__name__}, "
+                             f'got {type(params).__name__}')
+    start_cell = _cell_of(grid, start, 'start', StartOutsideMap)
+    goal_cell = _cell_of(grid, goal, 'goal', GoalOutsideMap)
+    _check_free(grid, start_cell, start, 'start', StartOccupied)
+    _check_free(grid, goal_cell, goal, 'goal', GoalOccupied)
+    if not grid.connected(start_cell, goal_cell):
+        raise NoValidPath(f'no path exists: goal cell {goal_cell} is not connected to start '
+                          f'cell {start_cell} (obstacles inflated by robot_radius='
+                          f'{grid.robot_radius} m)')
+    result = spec.plan(grid, start_cell, goal_cell, params=params, seed=seed, budget=budget)
+    centres = grid.occupancy.cells_to_world(result.cells)
+    raw = np.vstack([np.asarray(start, dtype=float), centres, np.asarray(goal, dtype=float)])
+    raw = _drop_repeats(raw)
+    points = smooth(grid, raw, shortcut=shortcut) if smooth_path else raw
+    return Plan(points, polyline_length(points), raw, result.length, result)
+
+
+def _drop_repeats(points: np.ndarray) -> np.ndarray:
+    """Drop points equal to their predecessor (the exact start/goal at a cell centre)."""
+    keep = np.ones(len(points), dtype=bool)
+    keep[1:] = np.any(np.abs(np.diff(points, axis=0)) > 1e-12, axis=1)
+    kept = points[keep]
+    return kept if len(kept) >= 2 else np.vstack([points[0], points[-1]])

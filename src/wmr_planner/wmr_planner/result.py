@@ -1,0 +1,66 @@
+"""What every planner returns, and the budget every planner runs under."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+__all__ = ['Budget', 'PlanResult']
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """A grid path from the start cell to the goal cell.
+
+    Attributes:
+        planner: registry name of the planner that produced it.
+        cells: (n, 2) int array of (ix, iy), start first, goal last, 8-connected steps.
+        length: [m] length of the grid path (cell centre to cell centre).
+        iterations: colony iterations (ACO) or node expansions (A*).
+        planning_time: [s] wall time spent in the planner.
+        stop_reason: why the search ended ('goal' for A*; for ACO 'converged',
+            'lower_bound', 'max_iterations', 'time_limit' or 'stopped').
+        pheromone: (height, width) final pheromone per cell (ACO planners), else None.
+        best_lengths: [m] best-so-far length after each colony iteration (ACO planners).
+    """
+
+    planner: str
+    cells: np.ndarray
+    length: float
+    iterations: int
+    planning_time: float
+    stop_reason: str
+    pheromone: np.ndarray | None = None
+    best_lengths: tuple[float, ...] = field(default=())
+
+
+class Budget:
+    """A time limit and an optional stop callable, polled by the planners between work units.
+
+    Args:
+        time_limit: [s] wall-clock budget from construction; None = unlimited.
+        should_stop: called between work units; returning True ends planning.
+    """
+
+    def __init__(self, time_limit: float | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> None:
+        if time_limit is not None and not time_limit >= 0.0:
+            raise ValueError(f'time_limit must be >= 0 s or None, got {time_limit}')
+        self.started = time.perf_counter()
+        self.time_limit = time_limit
+        self.should_stop = should_stop
+
+    def elapsed(self) -> float:
+        """[s] since the budget started."""
+        return time.perf_counter() - self.started
+
+    def exhausted(self) -> str | None:
+        """'time_limit' or 'stopped' when planning must end, else None."""
+        if self.time_limit is not None and self.elapsed() > self.time_limit:
+            return 'time_limit'
+        if self.should_stop is not None and self.should_stop():
+            return 'stopped'
+        return None

@@ -1,0 +1,160 @@
+"""wmr_planner.grid: OccupancyGrid semantics, inflation, connectivity."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from wmr_planner.errors import InvalidMap
+from wmr_planner.grid import (FREE, OCCUPIED, UNKNOWN, OccupancyGrid, PlanningGrid,
+                              octile_distance, path_length)
+
+CORE_MODULES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
+                'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',
+                'wmr_planner.config', 'wmr_planner.errors', 'wmr_planner.thesis_tables']
+
+
+def test_cores_import_without_rclpy() -> None:
+    code = ("import sys\nsys.modules['rclpy'] = None\n"
+            + ''.join(f'import {name}\n' for name in CORE_MODULES)
+            + "assert sys.modules['rclpy'] is None\n")
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+def test_world_cell_conversions_follow_the_message_layout() -> None:
+    grid = OccupancyGrid.from_row_major([0, 100, 0, 0, 0, -1], width=3, height=2,
+                                        resolution=0.5, origin=(-1.0, 2.0))
+    # index = iy * width + ix: value 100 is (ix 1, iy 0), -1 is (ix 2, iy 1)
+    assert grid.data[0, 1] == OCCUPIED and grid.data[1, 2] == UNKNOWN
+    assert grid.cell_to_world((1, 0)) == (-0.25, 2.25)
+    assert grid.cell_to_world((2, 1)) == (0.25, 2.75)
+    assert grid.world_to_cell(-0.25, 2.25) == (1, 0)
+    assert grid.world_to_cell(-1.0, 2.0) == (0, 0)  # the corner belongs to cell (0, 0)
+    assert grid.world_to_cell(-1.01, 2.0) == (-1, 0)  # left of the map
+    assert not grid.contains_cell((-1, 0)) and not grid.contains_cell((3, 0))
+    assert grid.contains_cell((2, 1))
+    np.testing.assert_allclose(grid.cells_to_world([(0, 0), (2, 1)]), [[-0.75, 2.25], [0.25, 2.75]])
+
+
+@pytest.mark.parametrize('values,width,height,resolution,match', [
+    ([0] * 5, 3, 2, 1.0, r'5 values but width x height is 3 x 2 = 6'),
+    ([0] * 6, 3, 2, 0.0, r'resolution must be a finite number > 0'),
+    ([0] * 6, 3, 2, -1.0, r'resolution must be a finite number > 0'),
+    ([0] * 6, 3, 2, math.nan, r'resolution must be a finite number > 0'),
+    ([0] * 6, 0, 2, 1.0, r'width and height must be > 0'),
+    ([0, 0, 0, 0, 0, 101], 3, 2, 1.0, r'values must be -1 \(unknown\) or 0..100'),
+    ([0, 0, 0, 0, 0, -2], 3, 2, 1.0, r'values must be -1 \(unknown\) or 0..100'),
+])
+def test_malformed_grids_are_invalid_maps(values, width, height, resolution, match) -> None:
+    with pytest.raises(InvalidMap, match=match):
+        OccupancyGrid.from_row_major(values, width, height, resolution)
+
+
+def test_non_finite_origin_is_an_invalid_map() -> None:
+    with pytest.raises(InvalidMap, match='origin must be two finite numbers'):
+        OccupancyGrid(np.zeros((2, 2), dtype=np.int8), 1.0, (math.nan, 0.0))
+
+
+def test_lethal_threshold_and_unknown_cells() -> None:
+    grid = OccupancyGrid(np.array([[0, 64, 65, 100, -1]], dtype=np.int8), 1.0)
+    np.testing.assert_array_equal(grid.lethal(), [[False, False, True, True, True]])
+    np.testing.assert_array_equal(grid.lethal(allow_unknown=True),
+                                  [[False, False, True, True, False]])
+    np.testing.assert_array_equal(grid.lethal(occupied_threshold=50),
+                                  [[False, True, True, True, True]])
+
+
+def _brute_force_inflation(lethal: np.ndarray, radius_cells: float) -> np.ndarray:
+    """Distance from each cell centre to each lethal cell's square, straight from the definition."""
+    height, width = lethal.shape
+    cy, cx = np.mgrid[0:height, 0:width] + 0.5
+    blocked = lethal.copy()
+    for oy, ox in zip(*np.nonzero(lethal)):
+        gap_x = np.maximum(np.maximum(ox - cx, cx - (ox + 1)), 0.0)
+        gap_y = np.maximum(np.maximum(oy - cy, cy - (oy + 1)), 0.0)
+        blocked |= np.hypot(gap_x, gap_y) < radius_cells
+    return blocked
+
+
+def test_inflation_of_one_obstacle_by_hand() -> None:
+    lethal = np.zeros((5, 5), dtype=bool)
+    lethal[2, 2] = True
+    # 4-neighbours' centres are 0.5 cells from the square, diagonal ones sqrt(0.5) = 0.707
+    for radius, expected_count in [(0.5, 1), (0.6, 5), (0.75, 9), (1.5, 9), (1.51, 13)]:
+        grid = PlanningGrid.from_lethal(lethal, resolution=0.1, robot_radius=radius * 0.1)
+        assert grid.blocked.sum() == expected_count, radius
+        np.testing.assert_array_equal(grid.lethal, lethal)
+
+
+@pytest.mark.parametrize('radius_cells', [0.3, 0.8, 1.2, 2.6, 4.0])
+def test_inflation_matches_the_definition_on_random_maps(radius_cells: float) -> None:
+    rng = np.random.default_rng(int(radius_cells * 10))
+    lethal = rng.random((17, 23)) < 0.08
+    grid = PlanningGrid.from_lethal(lethal, resolution=0.05, robot_radius=radius_cells * 0.05)
+    np.testing.assert_array_equal(grid.blocked, _brute_force_inflation(lethal, radius_cells))
+
+
+def test_planning_grid_rejects_bad_settings() -> None:
+    occupancy = OccupancyGrid(np.zeros((2, 2), dtype=np.int8), 1.0)
+    with pytest.raises(InvalidMap, match='robot_radius must be a finite number >= 0'):
+        PlanningGrid(occupancy, robot_radius=-0.1)
+    with pytest.raises(InvalidMap, match='robot_radius must be a finite number >= 0'):
+        PlanningGrid(occupancy, robot_radius=math.nan)
+    with pytest.raises(InvalidMap, match='occupied_threshold must be in 1..100'):
+        PlanningGrid(occupancy, occupied_threshold=0)
+
+
+def _networkx_graph(blocked: np.ndarray) -> nx.Graph:
+    """8-connected free cells, diagonals only past two free orthogonal cells."""
+    height, width = blocked.shape
+    graph = nx.Graph()
+    free = [(x, y) for y in range(height) for x in range(width) if not blocked[y, x]]
+    graph.add_nodes_from(free)
+    for x, y in free:
+        for dx, dy in [(1, 0), (0, 1), (1, 1), (-1, 1)]:
+            nx_, ny = x + dx, y + dy
+            if not (0 <= nx_ < width and 0 <= ny < height) or blocked[ny, nx_]:
+                continue
+            if dx and dy and (blocked[y, nx_] or blocked[ny, x]):
+                continue
+            graph.add_edge((x, y), (nx_, ny))
+    return graph
+
+
+def test_connectivity_matches_networkx() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        lethal = rng.random((12, 15)) < rng.uniform(0.2, 0.45)
+        grid = PlanningGrid.from_lethal(lethal)
+        graph = _networkx_graph(grid.blocked)
+        nodes = list(graph.nodes)
+        for _pair in range(10):
+            a, b = (nodes[i] for i in rng.integers(0, len(nodes), 2))
+            assert grid.connected(a, b) == nx.has_path(graph, a, b)
+
+
+def test_diagonal_gap_between_two_obstacles_does_not_connect() -> None:
+    lethal = np.array([[0, 1],
+                       [1, 0]], dtype=bool)
+    grid = PlanningGrid.from_lethal(lethal)
+    assert not grid.connected((0, 0), (1, 1))
+
+
+def test_octile_distance_and_path_length() -> None:
+    assert octile_distance((0, 0), (3, 1)) == pytest.approx(2 + math.sqrt(2))
+    assert octile_distance((5, 5), (5, 5)) == 0.0
+    cells = np.array([(0, 0), (1, 1), (2, 1), (2, 2), (1, 3)])
+    assert path_length(cells) == pytest.approx(2 + 2 * math.sqrt(2))
+    assert path_length(cells[:1]) == 0.0
+
+
+def test_from_lethal_values() -> None:
+    grid = PlanningGrid.from_lethal(np.array([[True, False]]))
+    np.testing.assert_array_equal(grid.occupancy.data, [[OCCUPIED, FREE]])
+    assert grid.is_free((1, 0)) and not grid.is_free((0, 0)) and not grid.is_free((2, 0))
