@@ -137,3 +137,10 @@ def test_bad_update_arguments_are_rejected() -> None:
         pid.update(1.0, 0.0)
     with pytest.raises(ValueError, match='low 1 > high -1'):
         Pid(PidGains(kp=1.0), output_limits=(1, -1))
+
+
+def test_integral_limit_bounds_the_integral_term() -> None:
+    pid = Pid(PidGains(kp=0.0, ki=10.0), integral_limit=0.25)
+    outputs = [pid.update(1.0, 0.01) for _ in range(10)]
+    assert outputs == pytest.approx([0.1, 0.2, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25])
+    assert pid.update(-1.0, 0.01) == pytest.approx(0.15)

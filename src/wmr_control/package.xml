@@ -9,10 +9,12 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wmr_msgs</exec_depend>
+  <exec_depend>wmr_sim</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,10 +12,11 @@ Discretised with step ``dt`` (an argument: the controller never reads a clock):
 In z (the form the tests compare with python-control):
 ``C(z) = Kp + Ki dt z / (z - 1) + Kd (z - 1) / ((Tf + dt) z - Tf)``.
 
-Anti-windup, two mechanisms:
+Anti-windup, three mechanisms (each optional):
 
 - clamping: with ``output_limits``, the output is clipped and the integral is not
   advanced while the output sits on a limit and the error pushes it further;
+- integral limit: ``integral_limit`` bounds the integral term itself to +-limit;
 - conditional integration: ``update(..., hold_integral=True)`` freezes the integral
   for this step (a caller whose actuator saturated downstream says so).
 """
@@ -52,11 +53,14 @@ class Pid:
 
     def __init__(self, gains: PidGains, *,
                  output_limits: tuple[float | None, float | None] = (None, None),
+                 integral_limit: float | None = None,
                  error_period: float | None = None) -> None:
         """
         Args:
             gains: Kp, Ki, Kd and the derivative filter time constant.
             output_limits: (low, high) clamp of the output; ``None`` disables a side.
+            integral_limit: bound on the magnitude of the integral term (output units);
+                ``None`` disables it.
             error_period: for an angle error, its period (2 pi): differences between
                 successive errors are wrapped, so a wrap of the error from +pi to -pi
                 does not look like a huge derivative.
@@ -64,8 +68,11 @@ class Pid:
         low, high = output_limits
         if low is not None and high is not None and low > high:
             raise ValueError(f'output_limits low {low} > high {high}')
+        if integral_limit is not None and not integral_limit >= 0.0:
+            raise ValueError(f'integral_limit must be >= 0, got {integral_limit}')
         self.gains = gains
         self.output_limits = output_limits
+        self.integral_limit = integral_limit
         self.error_period = error_period
         self.reset()
 
@@ -100,6 +107,8 @@ class Pid:
                            + gains.kd * self._difference(error, previous)) / (tf + dt)
         proportional = gains.kp * error
         integral = self.integral if hold_integral else self.integral + gains.ki * dt * error
+        if self.integral_limit is not None:
+            integral = min(max(integral, -self.integral_limit), self.integral_limit)
         output = proportional + integral + self.derivative
         low, high = self.output_limits
         if high is not None and output > high:

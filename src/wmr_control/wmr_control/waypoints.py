@@ -1,0 +1,255 @@
+"""Waypoint following: a plan of (x, y) waypoints driven with one of the 15 laws.
+
+Errors fed to the law at every step, from the pose (x, y, theta) and the current
+waypoint:
+
+- heading error: bearing of the current waypoint minus theta, wrapped to [-pi, pi];
+- distance error: the length of the rest of the plan, i.e. the distance to the
+  current waypoint plus the segments after it. For a single goal this is the
+  thesis's distance error; along a path it keeps the robot from slowing down at
+  every intermediate waypoint.
+
+Each plan gets its own law instance. The fuzzy distance universe is the plan's
+length at the moment it is set (the thesis: "0-14 because the target was set to be
+at 14 m") and the PID gains are those the thesis tuned for the target nearest in
+distance (table 4.x). Either can be overridden.
+
+Switching: an intermediate waypoint is done when the robot is within
+``switching_radius`` of it or has passed it (crossed the line through it
+perpendicular to the segment leading to it). The last waypoint is reached when the
+robot is within ``goal_tolerance``; from then on the command is zero.
+
+Two modes:
+
+- go to goal (a plan of one waypoint): the law alone, as in the thesis's experiments;
+- path following (two or more waypoints): a corner governor caps the forward speed by
+  the heading error, to ``max_wheel_speed`` when ``|e| <= corner_slowdown_heading``,
+  falling linearly to 0 (turn in place) at ``corner_stop_heading``. The robot thus
+  turns on the spot at sharp corners and stays close to the polyline.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+from wmr_control.laws import ControlLaw, make_law, law_spec
+from wmr_control.pid import PidGains
+from wmr_control.wheels import STOP, WheelSpeeds
+
+__all__ = [
+    'FollowerConfig',
+    'FollowerStep',
+    'WaypointFollower',
+    'wrap_angle',
+    'heading_error',
+]
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` [rad] wrapped to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def heading_error(pose: Sequence[float], point: Sequence[float]) -> float:
+    """Bearing of ``point`` from ``pose`` minus the pose's heading [rad], in [-pi, pi)."""
+    x, y, theta = pose
+    return wrap_angle(math.atan2(point[1] - y, point[0] - x) - theta)
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """Tuning of the waypoint follower (node parameters of the same names)."""
+
+    goal_tolerance: float = 0.1  # [m] the last waypoint is reached inside this radius
+    switching_radius: float = 0.25  # [m] an intermediate waypoint is done inside this radius
+    corner_slowdown_heading: float = 0.2  # [rad] path following: full speed up to this |e|
+    corner_stop_heading: float = 0.8  # [rad] path following: turn in place beyond this |e|
+    max_wheel_speed: float = 6.0  # [m/s] fig. 3.14
+    heading_universe: float = 1.0  # [rad] fuzzy heading universe +-this
+    distance_universe: float = 0.0  # [m] fuzzy distance universe; 0 = the plan's length
+    min_distance_universe: float = 1.0  # [m] floor of the automatic distance universe
+
+    def __post_init__(self) -> None:
+        for name in ('goal_tolerance', 'switching_radius', 'corner_slowdown_heading',
+                     'corner_stop_heading', 'max_wheel_speed', 'heading_universe',
+                     'min_distance_universe'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f'{name} must be finite and > 0, got {value}')
+        if not (math.isfinite(self.distance_universe) and self.distance_universe >= 0.0):
+            raise ValueError(f'distance_universe must be finite and >= 0 (0 = automatic), '
+                             f'got {self.distance_universe}')
+        if self.corner_stop_heading <= self.corner_slowdown_heading:
+            raise ValueError(f'corner_stop_heading ({self.corner_stop_heading} rad) must exceed '
+                             f'corner_slowdown_heading ({self.corner_slowdown_heading} rad)')
+
+
+@dataclass(frozen=True)
+class FollowerStep:
+    """The outcome of one control step."""
+
+    command: WheelSpeeds  # [m/s]
+    distance_error: float  # [m] remaining plan length (0 without a plan)
+    heading_error: float  # [rad]
+    waypoint_index: int  # index of the current waypoint in the plan
+    waypoint_count: int
+    goal_reached: bool
+    active: bool  # a plan is being followed (False: no plan, command is zero)
+
+
+def _checked_point(point: Sequence[float], what: str) -> tuple[float, float]:
+    try:
+        x, y = float(point[0]), float(point[1])
+    except (TypeError, ValueError, IndexError) as error:
+        raise ValueError(f'{what} must be an (x, y) pair, got {point!r}') from error
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f'{what} must be finite, got ({x}, {y})')
+    return x, y
+
+
+def _checked_pose(pose: Sequence[float]) -> tuple[float, float, float]:
+    try:
+        x, y, theta = (float(value) for value in pose)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'pose must be (x, y, theta), got {pose!r}') from error
+    if not all(math.isfinite(value) for value in (x, y, theta)):
+        raise ValueError(f'pose must be finite, got ({x}, {y}, {theta})')
+    return x, y, theta
+
+
+class WaypointFollower:
+    """Drive a plan of waypoints with a named law; ``step(pose, dt)`` per control period."""
+
+    def __init__(self, law: str = 'f3mpi', config: FollowerConfig = FollowerConfig(), *,
+                 gains: Optional[PidGains] = None) -> None:
+        law_spec(law)  # raises UnknownLawError with the valid names
+        self.config = config
+        self.law_name = law
+        self.gains = gains  # None: the thesis's gains for the nearest target
+        self.law: Optional[ControlLaw] = None
+        self.waypoints: list[tuple[float, float]] = []
+        self.index = 0
+        self.goal_reached = False
+        self._segment_start: tuple[float, float] = (0.0, 0.0)
+        self._plan_length = 0.0
+
+    # ------------------------------------------------------------------ plan
+
+    def set_plan(self, waypoints: Sequence[Sequence[float]], pose: Sequence[float]) -> None:
+        """Replace the plan; an empty list clears it (the robot stops)."""
+        points = [_checked_point(point, f'waypoint {k}') for k, point in enumerate(waypoints)]
+        pose = _checked_pose(pose)
+        self.waypoints = points
+        self.index = 0
+        self.goal_reached = False
+        self.law = None
+        if not points:
+            return
+        self._segment_start = (pose[0], pose[1])
+        self._skip_reached(pose)
+        self._plan_length = self.remaining_length(pose)
+        self.law = self._make_law()
+
+    def set_goal(self, goal: Sequence[float], pose: Sequence[float]) -> None:
+        """A plan of one waypoint (go to goal)."""
+        self.set_plan([goal], pose)
+
+    def clear(self) -> None:
+        self.set_plan([], (0.0, 0.0, 0.0))
+
+    def set_law(self, law: str, gains: Optional[PidGains] = None) -> None:
+        """Switch law (and gains) at run time; the current plan continues with a fresh law."""
+        law_spec(law)
+        self.law_name = law
+        self.gains = gains
+        if self.waypoints and not self.goal_reached:
+            self.law = self._make_law()
+
+    def _make_law(self) -> ControlLaw:
+        config = self.config
+        universe = config.distance_universe or max(self._plan_length,
+                                                   config.min_distance_universe)
+        overrides = {'heading_universe': config.heading_universe,
+                     'max_wheel_speed': config.max_wheel_speed,
+                     'distance_universe': universe}
+        if self.gains is not None:
+            overrides['gains'] = self.gains
+        return make_law(self.law_name, distance=max(self._plan_length, 1e-6), **overrides)
+
+    @property
+    def path_following(self) -> bool:
+        return len(self.waypoints) > 1
+
+    # ------------------------------------------------------------------ geometry
+
+    def remaining_length(self, pose: Sequence[float]) -> float:
+        """Distance [m] from the pose to the current waypoint plus the segments after it."""
+        if not self.waypoints:
+            return 0.0
+        current = self.waypoints[self.index]
+        length = math.dist(pose[:2], current)
+        for a, b in zip(self.waypoints[self.index:], self.waypoints[self.index + 1:]):
+            length += math.dist(a, b)
+        return length
+
+    def _passed(self, pose: Sequence[float]) -> bool:
+        """Whether the pose is beyond the current waypoint along the segment leading to it."""
+        wx, wy = self.waypoints[self.index]
+        sx, sy = self._segment_start
+        ux, uy = wx - sx, wy - sy
+        if ux == 0.0 and uy == 0.0:
+            return False
+        return (pose[0] - wx) * ux + (pose[1] - wy) * uy > 0.0
+
+    def _skip_reached(self, pose: Sequence[float]) -> None:
+        last = len(self.waypoints) - 1
+        switched = False
+        while self.index < last and (
+                math.dist(pose[:2], self.waypoints[self.index]) < self.config.switching_radius
+                or self._passed(pose)):
+            self._segment_start = self.waypoints[self.index]
+            self.index += 1
+            switched = True
+        if switched and self.law is not None:
+            self.law.target_changed()
+
+    def _corner_speed_cap(self, error: float) -> float:
+        config = self.config
+        slow, stop = config.corner_slowdown_heading, config.corner_stop_heading
+        fraction = min(max((stop - abs(error)) / (stop - slow), 0.0), 1.0)
+        return config.max_wheel_speed * fraction
+
+    # ------------------------------------------------------------------ control
+
+    def step(self, pose: Sequence[float], dt: float) -> FollowerStep:
+        """One control step at ``pose`` (x [m], y [m], theta [rad]) after ``dt`` [s]."""
+        pose = _checked_pose(pose)
+        count = len(self.waypoints)
+        if not count:
+            return FollowerStep(STOP, 0.0, 0.0, 0, 0, False, False)
+        self._skip_reached(pose)
+        target = self.waypoints[self.index]
+        distance = self.remaining_length(pose)
+        error = heading_error(pose, target)
+        last = self.index == count - 1
+        if not self.goal_reached and last and math.dist(pose[:2], target) < \
+                self.config.goal_tolerance:
+            self.goal_reached = True
+        if self.goal_reached or self.law is None:
+            return FollowerStep(STOP, distance, error, self.index, count, True, True)
+        cap = self._corner_speed_cap(error) if self.path_following else None
+        command = self.law.compute(distance, error, dt, speed_cap=cap)
+        return FollowerStep(command, distance, error, self.index, count, False, True)
+
+
+if __name__ == '__main__':
+    follower = WaypointFollower('f3mpi')
+    follower.set_plan([(1.0, 0.0), (1.0, 1.0), (2.0, 1.0)], pose=(0.0, 0.0, 0.0))
+    for pose in ((0.0, 0.0, 0.0), (0.9, 0.0, 0.0), (1.0, 0.8, 1.57), (1.95, 1.0, 0.0)):
+        out = follower.step(pose, 0.01)
+        print(f'pose {pose}: waypoint {out.waypoint_index}/{out.waypoint_count}, '
+              f'd={out.distance_error:.2f} m, e={out.heading_error:+.2f} rad, '
+              f'cmd L {out.command.left:.2f} R {out.command.right:.2f} m/s, '
+              f'reached={out.goal_reached}')
