@@ -167,7 +167,11 @@ def test_build_outputs_are_ignored() -> None:
 
 
 def test_plan_path_between_two_processes(graph, ros_probe) -> None:
-    """A PlanPath request crosses from this process to the planner process and back."""
+    """A PlanPath request crosses from this process to the planner process and back.
+
+    The planner plans on its default map (the thesis scenario, 5 obstacles, seed 1): the
+    driven plan is no longer than the grid path and no shorter than the straight line.
+    """
     from geometry_msgs.msg import PoseStamped
     from wmr_msgs.srv import PlanPath
 
@@ -186,3 +190,4 @@ def test_plan_path_between_two_processes(graph, ros_probe) -> None:
                            (b.pose.position.x, b.pose.position.y))
                  for a, b in zip(response.path.poses, response.path.poses[1:]))
     assert response.length == pytest.approx(length, rel=1e-9)
+    assert 19 * math.sqrt(2) - 1e-9 <= response.length <= response.raw_length + 1e-9
