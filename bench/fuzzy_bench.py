@@ -1,0 +1,150 @@
+"""Fuzzy inference speed: wmr's Mamdani engine vs scikit-fuzzy, measured in the same run.
+
+For each rule base (F3M 9 rules, F5M 25, F7M 49) it prints inferences per second
+(one inference = both wheel speeds for one (distance, heading) sample):
+
+- wmr single sample: ``MamdaniController.infer`` called in a Python loop;
+- wmr batched: ``MamdaniController.infer_batch`` on 10,000 samples;
+- skfuzzy: ``skfuzzy.control.ControlSystemSimulation.compute`` on the same MFs and rules
+  (1001-point universes, centroid), the baseline of the ratios.
+
+Targets on the 2-core development machine: F7M single >= 20,000/s, batched >= 1,000,000/s.
+It also times the full 45-run reproduction of table 4.6 (target <= 60 s).
+
+    python bench/fuzzy_bench.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from wmr_control.rules import RULE_BASES, RuleBase, build_controller
+
+BATCH = 10_000
+DISTANCE_MAX = 32.0  # [m] the 30x10y universe
+
+
+def _rate(function, budget: float, minimum: int = 3) -> float:
+    """Calls per second of ``function()`` over about ``budget`` seconds (best of 3 chunks)."""
+    calls, chunk = 0, 1
+    started = time.perf_counter()
+    while time.perf_counter() - started < budget / 10 or calls < minimum:
+        for _ in range(chunk):
+            function()
+        calls += chunk
+        chunk *= 2
+    chunk = max(1, calls // 2)
+    best = 0.0
+    for _ in range(3):
+        begin = time.perf_counter()
+        for _ in range(chunk):
+            function()
+        best = max(best, chunk / (time.perf_counter() - begin))
+    return best
+
+
+def _skfuzzy_simulation(base: RuleBase, controller):
+    from skfuzzy import control as ctrl
+    import skfuzzy
+
+    def variable(kind, name, linguistic):
+        universe = np.linspace(linguistic.low, linguistic.high, 1001)
+        made = kind(universe, name) if kind is ctrl.Antecedent else kind(universe, name,
+                                                                         defuzzify_method='centroid')
+        for label, mf in linguistic.terms:
+            made[label] = skfuzzy.trimf(universe, [mf.a, mf.b, mf.d])
+        return made
+
+    distance = variable(ctrl.Antecedent, 'distance', controller.distance)
+    heading = variable(ctrl.Antecedent, 'heading', controller.heading)
+    right = variable(ctrl.Consequent, 'right', controller.speed)
+    left = variable(ctrl.Consequent, 'left', controller.speed)
+    rules = [ctrl.Rule(heading[h] & distance[d], (right[base.right[i][j]], left[base.left[i][j]]))
+             for i, h in enumerate(base.heading_terms)
+             for j, d in enumerate(base.distance_terms)]
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+
+
+def bench_rule_base(base: RuleBase, budget: float, rng: np.random.Generator) -> dict:
+    controller = build_controller(base, DISTANCE_MAX)
+    distance = rng.uniform(0.0, DISTANCE_MAX, BATCH)
+    heading = rng.uniform(-1.0, 1.0, BATCH)
+    controller.infer_batch(distance[:10], heading[:10])  # compiled already; warm caches
+
+    samples = iter(range(1 << 62))
+
+    def single() -> None:
+        k = next(samples) % BATCH
+        controller.infer(distance[k], heading[k])
+
+    single_rate = _rate(single, budget)
+    batch_rate = BATCH * _rate(lambda: controller.infer_batch(distance, heading), budget)
+
+    simulation = _skfuzzy_simulation(base, controller)
+    reference = []
+
+    def skfuzzy_single() -> None:
+        k = next(samples) % BATCH
+        simulation.input['distance'] = distance[k]
+        simulation.input['heading'] = heading[k]
+        simulation.compute()
+        reference.append((k, simulation.output['left'], simulation.output['right']))
+
+    skfuzzy_rate = _rate(skfuzzy_single, budget, minimum=3)
+    k, left, right = reference[-1]
+    mine = controller.infer(distance[k], heading[k])
+    agreement = max(abs(mine.left - left), abs(mine.right - right))
+    return {'rules': len(base.heading_terms) * len(base.distance_terms), 'single': single_rate,
+            'batch': batch_rate, 'skfuzzy': skfuzzy_rate, 'agreement': agreement}
+
+
+def bench_reproduction() -> float:
+    """Wall time [s] of the 45 runs of scripts/reproduce_thesis.py controllers."""
+    from wmr_control.evaluation import run_goal
+    from wmr_control.gains import THESIS_TARGETS
+    from wmr_control.laws import LAW_NAMES
+    from wmr_control.waypoints import FollowerConfig
+
+    started = time.perf_counter()
+    for target in THESIS_TARGETS:
+        config = FollowerConfig(distance_universe=target.distance_universe)
+        for law in LAW_NAMES:
+            run_goal(law, target.goal, follower_config=config)
+    return time.perf_counter() - started
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--quick', action='store_true', help='shorter timing budgets')
+    args = parser.parse_args(argv)
+    budget = 0.5 if args.quick else 2.0
+    rng = np.random.default_rng(0)
+
+    started = time.perf_counter()
+    build_controller(RULE_BASES['F3M'], DISTANCE_MAX).infer(1.0, 0.0)  # numba compile/load
+    print(f'engine start-up (numba compile or cache load): {time.perf_counter() - started:.2f} s')
+    print(f'{"base":5s} {"rules":>5s} {"wmr single/s":>13s} {"wmr batch/s":>13s} '
+          f'{"skfuzzy/s":>10s} {"single x":>10s} {"batch x":>10s} {"|diff| m/s":>10s}')
+    results = {}
+    for name, base in RULE_BASES.items():
+        row = results[name] = bench_rule_base(base, budget, rng)
+        print(f'{name:5s} {row["rules"]:5d} {row["single"]:13,.0f} {row["batch"]:13,.0f} '
+              f'{row["skfuzzy"]:10,.1f} {row["single"] / row["skfuzzy"]:10,.0f} '
+              f'{row["batch"] / row["skfuzzy"]:10,.0f} {row["agreement"]:10.1e}')
+    seconds = bench_reproduction()
+    print(f'table 4.6 reproduction, 45 runs: {seconds:.1f} s (target <= 60 s)')
+    f7m = results['F7M']
+    checks = [('F7M single-sample >= 20,000/s', f7m['single'] >= 20_000),
+              ('F7M batched (10,000 samples) >= 1,000,000/s', f7m['batch'] >= 1_000_000),
+              ('45-run reproduction <= 60 s', seconds <= 60.0)]
+    for what, ok in checks:
+        print(f'target {what}: {"met" if ok else "NOT met"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
