@@ -300,3 +300,38 @@ def test_bad_map_file_keeps_serving_and_bad_parameters_exit(graph, ros_probe) ->
     ros_probe.wait_for(lambda: not bad.alive(), 60.0, 'the planner with bad parameters to exit')
     assert bad.returncode == 1
     assert 'invalid parameters: invalid ACO parameter: rho must be in (0, 1)' in bad.output()
+
+
+def test_architecture_doc_lists_every_parameter_with_its_default() -> None:
+    from conftest import REPO_ROOT
+    from wmr_planner.config import PARAMETERS
+
+    text = (REPO_ROOT / 'docs' / 'architecture.md').read_text()
+    section = text[text.index('### wmr_planner: planner'):]
+    for parameter in PARAMETERS:
+        default = parameter.default
+        shown = (f'`{default}`' if isinstance(default, str) and default else '`""`'
+                 if isinstance(default, str) else str(default).lower()
+                 if isinstance(default, bool) else str(default))
+        assert f'| `{parameter.name}` | ' in section, parameter.name
+        row = section[section.index(f'| `{parameter.name}` | '):].split('\n', 1)[0]
+        assert f'| {shown} |' in row, (parameter.name, shown, row)
+
+
+def test_readme_request_example_prints_what_the_readme_says(graph, ros_probe) -> None:
+    import re
+    import subprocess
+    import sys
+
+    from conftest import REPO_ROOT
+
+    readme = (REPO_ROOT / 'README.md').read_text()
+    section = readme[readme.index('## Planning (wmr_planner)'):]
+    section = section[:section.index('\n## ', 1)]
+    code = re.search(r'```python\n(.*?)```', section, flags=re.DOTALL).group(1)
+    claimed = re.search(r'prints `([^`]*)`', section).group(1)
+    start_planner(graph, ros_probe)
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120, env=graph.env)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == claimed
