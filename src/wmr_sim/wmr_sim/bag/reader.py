@@ -1,0 +1,496 @@
+"""Read rosbag2 MCAP bags: a bag directory or a single ``.mcap`` file, complete or truncated.
+
+A complete file (footer and summary present) is read through its summary and chunk indexes. A
+file without a valid footer, e.g. left by a recorder killed with SIGKILL, is scanned record by
+record from the start: every record that is complete on disk is kept (schemas, channels and
+messages of every complete chunk), reading stops at the first incomplete or corrupt record, and
+:class:`Recovery` says how much was recovered and why reading stopped.
+
+Messages come out in log-time order (rosbag2's playback order) as :class:`BagMessage` with the
+payload bytes exactly as recorded; :meth:`BagReader.decode` decodes one with the schema stored
+in the bag (:mod:`wmr_sim.bag.cdr`), without rclpy.
+"""
+
+from __future__ import annotations
+
+import heapq
+import io
+import mmap
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import breakup_chunk
+
+from .cdr import DecodedMessage, MessageDecoder
+from .errors import BagError, BagFormatError, BagNotFoundError
+from .metadata import (
+    INT64_MAX,
+    METADATA_FILENAME,
+    BagMetadata,
+    FileInformation,
+    TopicInformation,
+    TopicMetadata,
+    read_metadata_file,
+)
+from .qos import QosProfile, parse_qos_profiles
+from .schemas import normalize_type_name
+
+__all__ = ['BagMessage', 'TopicSummary', 'Recovery', 'BagReader', 'open_bag']
+
+MAGIC = bytes((137, 77, 67, 65, 80, 48, 13, 10))
+_FOOTER_RECORD_SIZE = 1 + 8 + 20
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One recorded message; ``data`` is the CDR payload byte for byte, times in [ns]."""
+
+    topic: str
+    type: str
+    data: bytes
+    log_time: int
+    publish_time: int
+    sequence: int
+
+
+@dataclass(frozen=True)
+class TopicSummary:
+    """A topic of the bag: type, recorded publisher QoS, type hash, count and schema."""
+
+    name: str
+    type: str
+    offered_qos_profiles: tuple[QosProfile, ...]
+    type_description_hash: str
+    message_count: int
+    message_encoding: str
+    schema_name: str
+    schema_encoding: str
+    schema_text: str
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """What could be read from a storage file that was not closed (no valid footer/summary)."""
+
+    file: str
+    file_size: int  # [bytes]
+    recovered_bytes: int  # [bytes] up to the end of the last complete record
+    complete_chunks: int
+    messages: int
+    reason: str
+
+    @property
+    def lost_bytes(self) -> int:
+        return self.file_size - self.recovered_bytes
+
+    def describe(self) -> str:
+        """One sentence for users, e.g. in logs and the report."""
+        return (f'{self.file} was not closed cleanly: recovered {self.messages} messages from '
+                f'{self.complete_chunks} complete chunks ({self.recovered_bytes} of '
+                f'{self.file_size} bytes); {self.reason}')
+
+    def to_dict(self) -> dict[str, object]:
+        return {'file': self.file, 'file_size': self.file_size,
+                'recovered_bytes': self.recovered_bytes, 'lost_bytes': self.lost_bytes,
+                'complete_chunks': self.complete_chunks, 'messages': self.messages,
+                'reason': self.reason, 'description': self.describe()}
+
+
+@dataclass
+class _StorageFile:
+    """One .mcap file: its schemas, channels, counts, and how to iterate its messages."""
+
+    path: Path
+    size: int
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=dict)
+    start_time: int | None = None  # [ns]
+    end_time: int | None = None  # [ns]
+    rosbag2_metadata: list[str] = field(default_factory=list)
+    recovery: Recovery | None = None
+    linear: bool = False  # messages were read by a linear scan (into recovered_messages)
+    recovered_messages: list[Message] = field(default_factory=list)
+
+    def messages(self, channel_ids: set[int] | None,
+                 start_time: int | None) -> Iterator[tuple[Channel, Message]]:
+        if self.linear:
+            for message in self.recovered_messages:
+                if channel_ids is not None and message.channel_id not in channel_ids:
+                    continue
+                if start_time is not None and message.log_time < start_time:
+                    continue
+                yield self.channels[message.channel_id], message
+            return
+        topics = None if channel_ids is None else \
+            [self.channels[i].topic for i in channel_ids]
+        if topics == []:
+            return
+        with open(self.path, 'rb') as stream:
+            try:
+                for _schema, channel, message in SeekingReader(stream).iter_messages(
+                        topics=topics, start_time=start_time, log_time_order=True):
+                    yield channel, message
+            except (McapError, ValueError, struct.error, EOFError) as error:
+                raise BagFormatError(f'{self.path}: corrupt data while reading messages '
+                                     f'({error})') from error
+
+
+def _read_complete(path: Path, size: int) -> _StorageFile | str:
+    """Open a file through its summary; return why not (a reason) if it has none usable."""
+    if size < len(MAGIC) * 2 + _FOOTER_RECORD_SIZE:
+        return 'the file ends before a footer'
+    with open(path, 'rb') as stream:
+        stream.seek(size - len(MAGIC))
+        if stream.read(len(MAGIC)) != MAGIC:
+            return 'it has no footer (the recorder did not close it)'
+        try:
+            reader = SeekingReader(stream)
+            summary = reader.get_summary()
+            header = reader.get_header()
+        except (McapError, ValueError, struct.error, EOFError, StopIteration) as error:
+            return f'its summary is unreadable ({error})'
+        if summary is None or summary.statistics is None:
+            return 'it has no summary statistics'
+        result = _StorageFile(path, size, header, dict(summary.schemas), dict(summary.channels))
+        statistics = summary.statistics
+        result.counts = dict(statistics.channel_message_counts)
+        if statistics.message_count:
+            result.start_time = statistics.message_start_time
+            result.end_time = statistics.message_end_time
+        try:
+            for record in reader.iter_metadata():
+                if record.name == 'rosbag2' and 'serialized_metadata' in record.metadata:
+                    result.rosbag2_metadata.append(record.metadata['serialized_metadata'])
+        except (McapError, ValueError, struct.error, EOFError) as error:
+            return f'its metadata records are unreadable ({error})'
+    return result
+
+
+def _scan(path: Path, size: int, why: str) -> _StorageFile:
+    """Read a file record by record, keeping everything before the first incomplete record."""
+    result = _StorageFile(path, size)
+    chunks = 0
+    footer_seen = False
+    with open(path, 'rb') as stream:
+        data = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) if size else b''
+    try:
+        offset = len(MAGIC)
+        reason = 'the file ends exactly after a complete record'
+        while offset < size:
+            if offset + 9 > size:
+                reason = f'the file ends inside a record header at byte {offset}'
+                break
+            opcode = data[offset]
+            (length,) = struct.unpack_from('<Q', data, offset + 1)
+            end = offset + 9 + length
+            if end > size:
+                name = _opcode_name(opcode)
+                reason = (f'the file ends {size - offset} bytes into an incomplete {name} '
+                          f'record of {9 + length} bytes at byte {offset}')
+                break
+            body = ReadDataStream(io.BytesIO(data[offset + 9:end]))
+            try:
+                if opcode == Opcode.CHUNK:
+                    records = breakup_chunk(Chunk.read(body), validate_crc=True)
+                    chunks += 1
+                elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE,
+                                Opcode.HEADER, Opcode.METADATA, Opcode.FOOTER):
+                    records = [_read_top_level(opcode, body, length)]
+                else:
+                    records = []
+            except Exception as error:  # noqa: BLE001 - any decoding failure means corruption
+                reason = f'corrupt {_opcode_name(opcode)} record at byte {offset} ({error})'
+                break
+            for record in records:
+                _collect(result, record)
+            offset = end
+            if opcode == Opcode.FOOTER:
+                footer_seen = True
+                break
+    finally:
+        if isinstance(data, mmap.mmap):
+            data.close()
+    result.linear = True
+    result.recovered_messages.sort(key=lambda m: m.log_time)
+    if not footer_seen:  # a complete file without a usable summary is read linearly, no loss
+        result.recovery = Recovery(str(path), size, min(offset, size), chunks,
+                                   len(result.recovered_messages), f'{why}; {reason}')
+    return result
+
+
+def _read_top_level(opcode: int, body: ReadDataStream, length: int):
+    if opcode == Opcode.SCHEMA:
+        return Schema.read(body)
+    if opcode == Opcode.CHANNEL:
+        return Channel.read(body)
+    if opcode == Opcode.MESSAGE:
+        return Message.read(body, length)
+    if opcode == Opcode.HEADER:
+        return Header.read(body)
+    if opcode == Opcode.METADATA:
+        return Metadata.read(body)
+    return Footer.read(body)
+
+
+def _collect(result: _StorageFile, record: object) -> None:
+    if isinstance(record, Schema):
+        result.schemas[record.id] = record
+    elif isinstance(record, Channel):
+        result.channels[record.id] = record
+    elif isinstance(record, Message):
+        if record.channel_id not in result.channels:
+            return  # a message of an unknown channel cannot be interpreted
+        result.recovered_messages.append(record)
+        result.counts[record.channel_id] = result.counts.get(record.channel_id, 0) + 1
+        result.start_time = record.log_time if result.start_time is None else \
+            min(result.start_time, record.log_time)
+        result.end_time = record.log_time if result.end_time is None else \
+            max(result.end_time, record.log_time)
+    elif isinstance(record, Header):
+        result.header = record
+    elif isinstance(record, Metadata):
+        if record.name == 'rosbag2' and 'serialized_metadata' in record.metadata:
+            result.rosbag2_metadata.append(record.metadata['serialized_metadata'])
+
+
+def _opcode_name(opcode: int) -> str:
+    try:
+        return Opcode(opcode).name
+    except ValueError:
+        return f'unknown (opcode 0x{opcode:02x})'
+
+
+def _open_storage_file(path: Path) -> _StorageFile:
+    try:
+        size = path.stat().st_size
+        with open(path, 'rb') as stream:
+            magic = stream.read(len(MAGIC))
+    except FileNotFoundError as error:
+        raise BagNotFoundError(f'{path}: no such file') from error
+    except OSError as error:
+        raise BagFormatError(f'{path}: cannot be read ({error})') from error
+    if magic != MAGIC:
+        shown = magic[:8].hex() if magic else 'nothing (empty file)'
+        raise BagFormatError(f'{path}: not an MCAP file (it starts with {shown}, '
+                             'not the MCAP magic 894d434150300d0a)')
+    complete = _read_complete(path, size)
+    if isinstance(complete, _StorageFile):
+        return complete
+    return _scan(path, size, complete)
+
+
+class BagReader:
+    """A rosbag2 bag: a directory (``metadata.yaml`` + ``.mcap`` files) or one ``.mcap``.
+
+    Raises:
+        BagNotFoundError: the path, or a file metadata.yaml lists, does not exist.
+        BagFormatError: the input is not a readable MCAP rosbag2 bag; the message says which file
+            and what is wrong.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.metadata_file: BagMetadata | None = None
+        if self.path.is_dir():
+            self.files = [_open_storage_file(p) for p in self._directory_files()]
+        elif self.path.is_file():
+            self.files = [_open_storage_file(self.path)]
+        else:
+            raise BagNotFoundError(f'{self.path}: no such bag directory or .mcap file')
+        for storage in self.files:
+            _check_ros2_channels(storage)
+        self.topics = self._topic_summaries()
+        self.metadata = self.metadata_file or self._synthesized_metadata()
+        self._decoders: dict[str, MessageDecoder] = {}
+
+    def _directory_files(self) -> list[Path]:
+        if (self.path / METADATA_FILENAME).exists():
+            self.metadata_file = read_metadata_file(self.path)
+            if self.metadata_file.storage_identifier != 'mcap':
+                raise BagFormatError(
+                    f'{self.path / METADATA_FILENAME}: storage '
+                    f"'{self.metadata_file.storage_identifier}' is not supported, only mcap")
+            names = self.metadata_file.relative_file_paths
+            if not names:
+                raise BagFormatError(f'{self.path / METADATA_FILENAME}: lists no storage files')
+            paths = [self.path / name for name in names]
+            for path in paths:
+                if not path.is_file():
+                    raise BagNotFoundError(f'{path}: listed in {METADATA_FILENAME} but missing')
+            return paths
+        paths = sorted(self.path.glob('*.mcap'), key=_split_index)
+        if not paths:
+            raise BagFormatError(f'{self.path}: not a bag directory (no {METADATA_FILENAME} '
+                                 'and no .mcap file)')
+        return paths
+
+    # --- what the bag holds ---------------------------------------------------------------------
+
+    def _topic_summaries(self) -> dict[str, TopicSummary]:
+        topics: dict[str, TopicSummary] = {}
+        counts: dict[str, int] = {}
+        for storage in self.files:
+            for channel_id, channel in storage.channels.items():
+                counts[channel.topic] = counts.get(channel.topic, 0) + \
+                    storage.counts.get(channel_id, 0)
+                if channel.topic in topics:
+                    continue
+                schema = storage.schemas.get(channel.schema_id)
+                topics[channel.topic] = _topic_summary(storage.path, channel, schema)
+        return {name: _with_count(summary, counts[name]) for name, summary in topics.items()}
+
+    def _synthesized_metadata(self) -> BagMetadata:
+        """Metadata as rosbag2 would have written it, from the files' contents."""
+        files = []
+        for storage in self.files:
+            count = sum(storage.counts.values())
+            start = storage.start_time if storage.start_time is not None else INT64_MAX
+            duration = (storage.end_time - storage.start_time) if count else 0
+            files.append(FileInformation(storage.path.name, start, duration, count))
+        starts = [f.starting_time for f in files if f.message_count]
+        ends = [s.end_time for s in self.files if s.end_time is not None]
+        start = min(starts) if starts else INT64_MAX
+        return BagMetadata(
+            duration=(max(ends) - start) if starts else 0,
+            starting_time=start,
+            message_count=sum(f.message_count for f in files),
+            topics_with_message_count=[
+                TopicInformation(TopicMetadata(t.name, t.type, t.message_encoding,
+                                               list(t.offered_qos_profiles),
+                                               t.type_description_hash), t.message_count)
+                for t in self.topics.values()],
+            relative_file_paths=[f.path for f in files],
+            files=files,
+            ros_distro='',
+        )
+
+    @property
+    def recovered(self) -> list[Recovery]:
+        """One entry per storage file that was not closed cleanly (empty for a complete bag)."""
+        return [s.recovery for s in self.files if s.recovery is not None]
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.message_count for t in self.topics.values())
+
+    @property
+    def start_time(self) -> int | None:
+        """[ns] log time of the first message."""
+        times = [s.start_time for s in self.files if s.start_time is not None]
+        return min(times) if times else None
+
+    @property
+    def end_time(self) -> int | None:
+        """[ns] log time of the last message."""
+        times = [s.end_time for s in self.files if s.end_time is not None]
+        return max(times) if times else None
+
+    @property
+    def profile(self) -> str:
+        headers = [s.header for s in self.files if s.header is not None]
+        return headers[0].profile if headers else ''
+
+    # --- messages -------------------------------------------------------------------------------
+
+    def messages(self, topics: Iterable[str] | None = None,
+                 start_time: int | None = None) -> Iterator[BagMessage]:
+        """Messages in log-time order, optionally only ``topics`` and from ``start_time`` [ns]."""
+        wanted = None if topics is None else set(topics)
+        streams = []
+        for index, storage in enumerate(self.files):
+            ids = None if wanted is None else \
+                {i for i, c in storage.channels.items() if c.topic in wanted}
+            streams.append(self._file_messages(storage, ids, start_time, index))
+        for _key, message in heapq.merge(*streams, key=lambda item: item[0]):
+            yield message
+
+    def _file_messages(self, storage: _StorageFile, ids: set[int] | None,
+                       start_time: int | None, index: int):
+        for channel, message in storage.messages(ids, start_time):
+            summary = self.topics[channel.topic]
+            yield (message.log_time, index), BagMessage(
+                channel.topic, summary.type, bytes(message.data), message.log_time,
+                message.publish_time, message.sequence)
+
+    def decoder(self, topic: str) -> MessageDecoder:
+        """The decoder of ``topic``'s type, built from the schema stored in the bag."""
+        summary = self.topics.get(topic)
+        if summary is None:
+            raise BagError(f"{self.path}: no topic '{topic}' (topics: {sorted(self.topics)})")
+        decoder = self._decoders.get(summary.type)
+        if decoder is None:
+            if summary.schema_encoding != 'ros2msg':
+                raise BagFormatError(f"{self.path}: topic '{topic}' has schema encoding "
+                                     f"'{summary.schema_encoding}', only ros2msg is decoded")
+            decoder = MessageDecoder(summary.schema_name, summary.schema_text)
+            self._decoders[summary.type] = decoder
+        return decoder
+
+    def decode(self, message: BagMessage) -> DecodedMessage:
+        """Decode a message of this bag (raises BagFormatError if it does not match its schema)."""
+        try:
+            return self.decoder(message.topic).decode(message.data)
+        except BagFormatError as error:
+            raise BagFormatError(f'{self.path}: message on {message.topic} at log time '
+                                 f'{message.log_time} ns: {error}') from error
+
+    def describe(self) -> str:
+        """A short summary in the spirit of ``ros2 bag info``."""
+        lines = [f'bag: {self.path}', f'messages: {self.message_count}']
+        if self.start_time is not None and self.end_time is not None:
+            lines.append(f'duration: {(self.end_time - self.start_time) / 1e9:.3f} s')
+        for summary in self.topics.values():
+            lines.append(f'  {summary.name} [{summary.type}] {summary.message_count} messages')
+        lines.extend(f'recovered: {r.describe()}' for r in self.recovered)
+        return '\n'.join(lines)
+
+
+def open_bag(path: str | os.PathLike[str]) -> BagReader:
+    """Open a bag directory or a single .mcap file (see :class:`BagReader`)."""
+    return BagReader(path)
+
+
+def _split_index(path: Path) -> tuple[int, str]:
+    stem = path.stem
+    suffix = stem.rsplit('_', 1)[-1]
+    return (int(suffix) if suffix.isdigit() else 0, path.name)
+
+
+def _topic_summary(path: Path, channel: Channel, schema: Schema | None) -> TopicSummary:
+    if schema is None:
+        raise BagFormatError(f"{path}: topic '{channel.topic}' has no schema")
+    try:
+        type_name = normalize_type_name(schema.name)
+    except BagError as error:
+        raise BagFormatError(f"{path}: topic '{channel.topic}': {error}") from error
+    try:
+        profiles = parse_qos_profiles(channel.metadata.get('offered_qos_profiles', ''))
+    except BagFormatError as error:
+        raise BagFormatError(f"{path}: topic '{channel.topic}': {error}") from error
+    return TopicSummary(channel.topic, type_name, tuple(profiles),
+                        channel.metadata.get('topic_type_hash', ''), 0,
+                        channel.message_encoding, schema.name, schema.encoding,
+                        schema.data.decode('utf-8', errors='replace'))
+
+
+def _with_count(summary: TopicSummary, count: int) -> TopicSummary:
+    from dataclasses import replace
+
+    return replace(summary, message_count=count)
+
+
+def _check_ros2_channels(storage: _StorageFile) -> None:
+    for channel in storage.channels.values():
+        if channel.message_encoding != 'cdr':
+            raise BagFormatError(f"{storage.path}: topic '{channel.topic}' has message encoding "
+                                 f"'{channel.message_encoding}', not cdr (not a ROS 2 bag)")
