@@ -202,18 +202,18 @@ def warm_up() -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--quick', action='store_true',
-                        help='fewer cases (3 map seeds, 5 circle maps, every 4th Moving AI '
-                             'scenario)')
+                        help='fewer cases (2 map seeds, 3 circle maps, every 8th Moving AI '
+                             'scenario), a smoke run')
     args = parser.parse_args(argv)
     warm_up()
     began = time.perf_counter()
     if args.quick:
-        thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..3)',
-                           thesis_cases(range(1, 4)), baseline_every=5)
-        circles = run_suite('100 x 100, 30 circles (seeds 1..5)', circle_cases(range(1, 6)),
-                            baseline_every=5)
-        moving = run_suite('Moving AI random-32-32-20 (every 4th)', movingai_cases()[::4],
-                           baseline_every=10)
+        thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..2)',
+                           thesis_cases(range(1, 3)), baseline_every=10)
+        circles = run_suite('100 x 100, 30 circles (seeds 1..3)', circle_cases(range(1, 4)),
+                            baseline_every=3)
+        moving = run_suite('Moving AI random-32-32-20 (every 8th)', movingai_cases()[::8],
+                           baseline_every=26)
     else:
         thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..10)',
                            thesis_cases(range(1, 11)), baseline_every=5)
