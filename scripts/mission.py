@@ -1,0 +1,443 @@
+#!/usr/bin/env python3
+"""The wmr mission: plan with ACO, drive the plan with a hybrid law, record, report.
+
+What ``make run`` runs. It starts the node graph as separate processes (``motor`` x2,
+``robot``, ``controller``, ``planner``, ``record``), waits until they are up, sets the
+controller's law, calls ``/plan_path`` (``send_waypoints: true``), lets the robot drive
+until ``/controller/state`` reports the goal reached (or the sim-time limit passes),
+closes the bag, writes the report, shuts the graph down and prints a summary.
+
+    python scripts/mission.py [--law f3mpi] [--planner aco] [--obstacles 5] [--seed 1]
+                              [--map MAP.yaml] [--start X Y] [--goal X Y]
+                              [--real-time-factor 4] [--time-limit 120] [--out DIR]
+
+Output goes to ``runs/<timestamp>/`` (or ``--out``): ``summary.json``, ``bag/``,
+``plots/``, ``logs/`` (one log per node). Exit status: 0 goal reached; 2 bad arguments;
+3 the controller rejected the law; 4 no plan (the planner's error code is printed);
+5 the goal was not reached in time; 6 a node died or the graph did not come up;
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import math
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from wmr_msgs.msg import ControllerState
+from wmr_msgs.srv import PlanPath
+
+from wmr_sim.graph import NodeGraph, NodeProcess
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+EXIT_OK, EXIT_USAGE, EXIT_LAW, EXIT_PLAN, EXIT_TIMEOUT, EXIT_GRAPH, EXIT_INTERRUPTED = (
+    0, 2, 3, 4, 5, 6, 130)
+
+
+class MissionError(Exception):
+    """A mission failure with the exit status and the reason to print."""
+
+    def __init__(self, status: int, reason: str) -> None:
+        super().__init__(reason)
+        self.status = status
+        self.reason = reason
+
+
+class Interrupted(Exception):
+    """SIGINT/SIGTERM reached the mission runner."""
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        description='Plan with ACO, drive with a hybrid law, record and report.',
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument('--law', default='f3mpi', help='control law (one of the 15 names)')
+    parser.add_argument('--planner', default='aco', help='planner_id: aco, aco_thesis or astar')
+    parser.add_argument('--obstacles', type=int, default=5,
+                        help='circular obstacles in the thesis scenario (ignored with --map)')
+    parser.add_argument('--seed', type=int, default=1,
+                        help='scenario seed (obstacle placement) and planner seed')
+    parser.add_argument('--map', metavar='MAP.yaml', help='a Nav2 map_server YAML instead of '
+                        'the thesis scenario')
+    parser.add_argument('--start', nargs=2, type=float, metavar=('X', 'Y'), default=(1.0, 1.0),
+                        help='initial robot position [m]')
+    parser.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'), default=(20.0, 20.0),
+                        help='goal position [m]')
+    parser.add_argument('--real-time-factor', type=float, default=4.0,
+                        help='sim seconds per wall second')
+    parser.add_argument('--time-limit', type=float, default=120.0,
+                        help='sim seconds allowed for driving before the mission fails')
+    parser.add_argument('--out', metavar='DIR', help='output directory (default runs/<timestamp>)')
+    parser.add_argument('--no-plots', action='store_true',
+                        help='write summary.json but skip the PNG plots')
+    args = parser.parse_args(argv)
+    if args.obstacles < 0:
+        parser.error('--obstacles must be >= 0')
+    if not 0 <= args.seed < 2 ** 32:
+        parser.error('--seed must be in 0..2^32-1')
+    if not (math.isfinite(args.real_time_factor) and args.real_time_factor > 0):
+        parser.error('--real-time-factor must be a positive number')
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        parser.error('--time-limit must be a positive number')
+    if args.map is not None and not Path(args.map).is_file():
+        parser.error(f'--map {args.map}: no such file')
+    # NaN/inf goals are deliberately passed through: the planner rejects them with its error code.
+    return args
+
+
+@dataclass
+class Progress:
+    """Prints one line per event, prefixed with the wall time since the mission began."""
+
+    began: float = field(default_factory=time.monotonic)
+
+    def __call__(self, text: str) -> None:
+        print(f'[{time.monotonic() - self.began:6.1f} s] {text}', flush=True)
+
+
+def output_directory(args: argparse.Namespace) -> Path:
+    if args.out:
+        out = Path(args.out)
+    else:
+        stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
+        out = REPO_ROOT / 'runs' / stamp
+        suffix = 1
+        while out.exists():
+            out = REPO_ROOT / 'runs' / f'{stamp}-{suffix}'
+            suffix += 1
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def node_specs(args: argparse.Namespace, out: Path) -> list[dict[str, Any]]:
+    """The graph: (package, executable, node name, parameters) of every process."""
+    sim = {'use_sim_time': True}
+    planner = dict(sim, default_planner=args.planner)
+    if args.map:
+        planner['map_yaml'] = str(Path(args.map).resolve())
+    else:
+        planner.update(obstacles=args.obstacles, scenario_seed=args.seed)
+    x, y = args.start
+    goal_bearing = math.atan2(args.goal[1] - y, args.goal[0] - x)
+    return [
+        dict(package='wmr_sim', executable='record', name='record',
+             parameters=dict(sim, output=str(out / 'bag'))),
+        dict(package='wmr_sim', executable='motor', name='motor_left',
+             parameters=dict(sim, side='left')),
+        dict(package='wmr_sim', executable='motor', name='motor_right',
+             parameters=dict(sim, side='right')),
+        dict(package='wmr_sim', executable='robot', name='robot',
+             parameters={'x': x, 'y': y,
+                         'theta': goal_bearing if math.isfinite(goal_bearing) else 0.0,
+                         'real_time_factor': args.real_time_factor}),
+        dict(package='wmr_control', executable='controller', name='controller', parameters=sim),
+        dict(package='wmr_planner', executable='planner', name='planner', parameters=planner),
+    ]
+
+
+ERROR_NAMES = {getattr(PlanPath.Response, name): name for name in dir(PlanPath.Response)
+               if name.isupper() and isinstance(getattr(PlanPath.Response, name), int)}
+
+
+@dataclass
+class Plan:
+    poses: list[tuple[float, float]]
+    length: float
+    raw_length: float
+    planning_time: float
+    iterations: int
+
+
+def _seconds(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class MissionMonitor(Node):
+    """The mission runner's own node: calls the services and watches the run."""
+
+    def __init__(self, progress: Progress) -> None:
+        super().__init__('mission')
+        self.progress = progress
+        self.sim_time: float | None = None
+        self.state: ControllerState | None = None
+        self.position: tuple[float, float] | None = None
+        self.create_subscription(Clock, '/clock', self.clock_callback, 10)
+        self.create_subscription(Odometry, '/odom', self.odom_callback, 10)
+        self.create_subscription(ControllerState, '/controller/state', self.state_callback, 10)
+        self.plan_client = self.create_client(PlanPath, '/plan_path')
+        self.parameter_client = self.create_client(SetParameters, '/controller/set_parameters')
+
+    def clock_callback(self, message: Clock) -> None:
+        self.sim_time = _seconds(message.clock)
+
+    def state_callback(self, message: ControllerState) -> None:
+        self.state = message
+
+    def odom_callback(self, message: Odometry) -> None:
+        self.position = (message.pose.pose.position.x, message.pose.pose.position.y)
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            rclpy.spin_once(self, timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
+
+    @staticmethod
+    def check_alive(processes: dict[str, NodeProcess]) -> None:
+        for name, process in processes.items():
+            if not process.alive():
+                tail = process.output().strip().splitlines()[-3:]
+                raise MissionError(EXIT_GRAPH, f'node {name} exited with code '
+                                               f'{process.returncode} (log {process.log_path}): '
+                                               + ' | '.join(tail))
+
+    def wait_for_graph(self, names: list[str], processes: dict[str, NodeProcess],
+                       timeout: float) -> None:
+        """Wait until every node is visible, /plan_path is served and /clock runs."""
+        began = time.monotonic()
+        while True:
+            self.check_alive(processes)
+            visible = {name for name, _ns in self.get_node_names_and_namespaces()}
+            missing = [name for name in names if name not in visible]
+            ready = (not missing and self.plan_client.service_is_ready()
+                     and self.parameter_client.service_is_ready() and self.sim_time is not None)
+            if ready:
+                self.progress(f'graph up: {len(names)} nodes as separate processes '
+                              f'({", ".join(f"{n} pid {processes[n].pid}" for n in names)})')
+                return
+            if time.monotonic() - began > timeout:
+                what = (f'nodes {missing} not visible' if missing else
+                        '/clock not running' if self.sim_time is None else 'services not ready')
+                raise MissionError(EXIT_GRAPH, f'graph did not come up in {timeout:g} s: {what}')
+            self.spin_for(0.1)
+
+    def call(self, client, request, timeout: float, what: str):
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                client.remove_pending_request(future)
+                raise MissionError(EXIT_GRAPH, f'{what}: no response in {timeout:g} s')
+            rclpy.spin_once(self, timeout_sec=0.05)
+        return future.result()
+
+    def set_law(self, law: str) -> None:
+        """Set the controller's `law` parameter as `ros2 param set` would; fail with its reason."""
+        request = SetParameters.Request()
+        request.parameters = [Parameter(name='law', value=ParameterValue(
+            type=ParameterType.PARAMETER_STRING, string_value=law))]
+        result = self.call(self.parameter_client, request, 30.0, 'setting the law').results[0]
+        if not result.successful:
+            raise MissionError(EXIT_LAW, f"the controller rejected law '{law}': {result.reason}")
+        self.progress(f'controller law set to {law}')
+
+    def plan(self, args: argparse.Namespace, send_waypoints: bool,
+             planner_id: str | None = None) -> Plan:
+        """Call /plan_path from the robot's start to the goal."""
+        request = PlanPath.Request()
+        # The robot waits at its start until the plan arrives, so plan from there explicitly
+        # (use_start: false would race the planner's first /odom message).
+        request.use_start = True
+        request.start.header.frame_id = 'map'
+        request.start.pose.position.x, request.start.pose.position.y = args.start
+        request.start.pose.orientation.w = 1.0
+        request.goal = PoseStamped()
+        request.goal.header.frame_id = 'map'
+        request.goal.pose.position.x, request.goal.pose.position.y = args.goal
+        request.goal.pose.orientation.w = 1.0
+        request.planner_id = args.planner if planner_id is None else planner_id
+        request.seed = args.seed
+        request.send_waypoints = send_waypoints
+        response = self.call(self.plan_client, request, 120.0, 'planning')
+        if response.error_code != PlanPath.Response.NONE:
+            name = ERROR_NAMES.get(response.error_code, 'UNKNOWN')
+            raise MissionError(EXIT_PLAN, f'no plan from {request.planner_id}: {name} '
+                                          f'({response.error_code}): {response.error_msg}')
+        poses = [(p.pose.position.x, p.pose.position.y) for p in response.path.poses]
+        return Plan(poses, response.length, response.raw_length,
+                    _seconds(response.planning_time), response.iterations)
+
+    def drive(self, processes: dict[str, NodeProcess], time_limit: float) -> float | None:
+        """Watch /controller/state until the goal is reached; return the sim reach time."""
+        started: float | None = None
+        last_report = last_clock_change = time.monotonic()
+        last_clock = self.sim_time
+        while True:
+            self.spin_for(0.05)
+            self.check_alive(processes)
+            now = time.monotonic()
+            if self.sim_time != last_clock:
+                last_clock, last_clock_change = self.sim_time, now
+            elif now - last_clock_change > 30.0:
+                raise MissionError(EXIT_GRAPH, 'the sim clock stopped for 30 s (wall)')
+            state = self.state
+            if state is None or self.sim_time is None:
+                continue
+            if started is None and state.waypoint_count > 0:
+                started = self.sim_time
+                self.progress(f'driving: {state.waypoint_count} waypoints, law {state.law}')
+            if started is None:
+                continue
+            if state.goal_reached:
+                reach = _seconds(state.header.stamp) - started
+                self.progress(f'goal reached at t={self.sim_time:.2f} s (sim), '
+                              f'{reach:.2f} s after the plan arrived')
+                return reach
+            if self.sim_time - started > time_limit:
+                return None
+            if now - last_report > 2.0:
+                last_report = now
+                self.progress(f't={self.sim_time:6.2f} s (sim)  waypoint '
+                              f'{state.waypoint_index + 1}/{state.waypoint_count}  '
+                              f'{state.distance_error:5.2f} m to it  heading error '
+                              f'{state.heading_error:+.2f} rad  wheels '
+                              f'{state.left_command:4.2f}/{state.right_command:4.2f} m/s')
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    progress = Progress()
+    out = output_directory(args)
+
+    def interrupt(signum: int, _frame: object) -> None:
+        raise Interrupted(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
+
+    domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    summary: dict[str, Any] = {
+        'reached': False, 'reach_time': None, 'plan_length': None, 'optimal_length': None,
+        'raw_length': None, 'planning_time': None, 'min_clearance': None,
+        'bag': str(out / 'bag'), 'plots': None, 'error': None,
+        'law': args.law, 'planner': args.planner,
+        'obstacles': None if args.map else args.obstacles, 'seed': args.seed,
+        'map': args.map, 'start': list(args.start), 'goal': list(args.goal),
+        'real_time_factor': args.real_time_factor,
+    }
+    status = EXIT_OK
+    graph = NodeGraph(out / 'logs', domain_id=domain_id)
+    rclpy.init(domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    monitor = None
+    try:
+        monitor = MissionMonitor(progress)
+        progress(f'starting the graph in ROS_DOMAIN_ID={domain_id}; output in {out}')
+        specs = node_specs(args, out)
+        processes = {spec['name']: graph.start(**spec) for spec in specs}
+        monitor.wait_for_graph([spec['name'] for spec in specs], processes, timeout=60.0)
+
+        monitor.set_law(args.law)
+        plan = monitor.plan(args, send_waypoints=True)
+        summary.update(plan_length=plan.length, raw_length=plan.raw_length,
+                       planning_time=plan.planning_time)
+        progress(f'plan ({args.planner}): {len(plan.poses)} waypoints, {plan.length:.2f} m as '
+                 f'driven, {plan.raw_length:.2f} m on the grid, planned in '
+                 f'{plan.planning_time * 1000:.1f} ms')
+        reference = monitor.plan(args, send_waypoints=False, planner_id='astar')
+        summary['optimal_length'] = reference.raw_length
+
+        reach = monitor.drive(processes, time_limit=args.time_limit)
+        summary['reached'] = reach is not None
+        summary['reach_time'] = reach
+        monitor.spin_for(0.5)  # the robot comes to rest; its last odometry is the final pose
+        if reach is None:
+            raise MissionError(EXIT_TIMEOUT, f'goal not reached within {args.time_limit:g} s '
+                                             'of sim time')
+    except MissionError as failure:
+        status = failure.status
+        summary['error'] = failure.reason
+        progress(f'mission failed: {failure.reason}')
+    except Interrupted as signame:
+        status = EXIT_INTERRUPTED
+        summary['error'] = f'interrupted by {signame}'
+        progress(f'interrupted ({signame}): shutting the graph down')
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        recorder = next((p for p in graph.processes if p.label == 'record'), None)
+        if recorder is not None:
+            recorder.stop(timeout=10.0)  # SIGINT: the bag is closed and indexed
+        codes = graph.stop_all()
+        if monitor is not None:
+            if monitor.position is not None:
+                summary['final_position'] = [round(v, 4) for v in monitor.position]
+                summary['final_distance'] = round(math.dist(monitor.position, args.goal), 4)
+            monitor.destroy_node()
+        rclpy.try_shutdown()
+        crashed = {label: code for label, code in codes.items()
+                   if code not in (0, -signal.SIGINT, 130)}
+        if crashed:
+            progress('node exit codes: ' + ', '.join(f'{k}={v}' for k, v in crashed.items()))
+
+    bag = out / 'bag'
+    if (bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap')):
+        try:
+            from wmr_sim.report import ReportError, write_report
+
+            report = write_report(bag, out / 'plots', plots=not args.no_plots)
+        except ReportError as error:
+            progress(f'report failed: {error}')
+        else:
+            if report.get('reach_time') is not None:
+                summary['reach_time'] = report['reach_time']
+            summary['min_clearance'] = report.get('min_clearance')
+            summary['distance_travelled'] = report.get('distance_travelled')
+            summary['plots'] = None if args.no_plots else str(out / 'plots')
+            if summary['reached'] and not (summary['min_clearance'] or 0.0) > 0.0:
+                status = EXIT_TIMEOUT if status == EXIT_OK else status
+                summary['error'] = (f"collision: min clearance {summary['min_clearance']} m")
+    summary['wall_time'] = round(time.monotonic() - progress.began, 2)
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    print_summary(summary, out)
+    return status
+
+
+def _fmt(value: Any, unit: str, digits: int = 2) -> str:
+    return 'n/a' if value is None else f'{value:.{digits}f} {unit}'
+
+
+def print_summary(summary: dict[str, Any], out: Path) -> None:
+    verdict = 'REACHED' if summary['reached'] and not summary['error'] else 'FAILED'
+    plan, optimal = summary['plan_length'], summary['optimal_length']
+    lines = [
+        '',
+        f"== wmr mission: {verdict} ==",
+        f"  law {summary['law']}, planner {summary['planner']}, "
+        + (f"map {summary['map']}" if summary['map'] else
+           f"thesis scenario with {summary['obstacles']} obstacles, seed {summary['seed']}")
+        + f", start {tuple(summary['start'])} goal {tuple(summary['goal'])}",
+        f"  plan length     {_fmt(plan, 'm')} as driven, {_fmt(summary['raw_length'], 'm')} "
+        f"on the grid; 8-connected optimum {_fmt(optimal, 'm')}",
+        f"  planning time   {_fmt(None if summary['planning_time'] is None else summary['planning_time'] * 1000, 'ms', 1)}",
+        f"  reach time      {_fmt(summary['reach_time'], 's (sim)')}, final position "
+        f"{summary.get('final_position')}, {_fmt(summary.get('final_distance'), 'm')} from the goal",
+        f"  min clearance   {_fmt(summary['min_clearance'], 'm')} (driven trajectory vs. the map)",
+        f"  wall time       {summary['wall_time']:.1f} s at real-time factor "
+        f"{summary['real_time_factor']:g}",
+        f"  bag             {summary['bag']}",
+        f"  plots           {summary['plots'] or 'n/a'}",
+        f"  summary         {out / 'summary.json'}",
+    ]
+    if summary['error']:
+        lines.append(f"  error           {summary['error']}")
+    print('\n'.join(lines), flush=True)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,162 @@
+"""The mission end to end (scripts/mission.py): outcomes, bad requests, seeded runs.
+
+Each case runs the real mission runner as a subprocess, which starts the whole graph
+(motors, robot, controller, planner, recorder) as separate processes. Expected outcomes
+come from independent truth: reachability is decided by networkx on the planner's own
+inflated grid, obstacle cells by the scenario generator.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from conftest import REPO_ROOT
+from wmr_control.laws import LAW_NAMES
+from wmr_planner.config import DEFAULT_ROBOT_RADIUS
+from wmr_planner.grid import PlanningGrid
+from wmr_planner.maps import thesis_scenario
+
+MISSION = REPO_ROOT / 'scripts' / 'mission.py'
+GOAL_TOLERANCE = 0.1  # [m] the controller's default goal_tolerance
+
+
+def run_mission(domain: int, out: Path, *args: str, timeout: float = 240.0):
+    """Run the mission; return (exit code, stdout, summary dict or None)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    result = subprocess.run([sys.executable, str(MISSION), '--out', str(out), *args],
+                            env=env, capture_output=True, text=True, timeout=timeout)
+    summary_path = out / 'summary.json'
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
+    return result.returncode, result.stdout + result.stderr, summary
+
+
+def reachable(grid: PlanningGrid, start: tuple[float, float], goal: tuple[float, float]) -> bool:
+    """Independent check: networkx connectivity over free cells, 8-connected, no corner cutting."""
+    blocked = np.asarray(grid.blocked)
+    height, width = blocked.shape
+    graph = nx.Graph()
+    for iy in range(height):
+        for ix in range(width):
+            if blocked[iy, ix]:
+                continue
+            graph.add_node((ix, iy))
+            for dx, dy in ((1, 0), (0, 1), (1, 1), (-1, 1)):
+                jx, jy = ix + dx, iy + dy
+                if not (0 <= jx < width and 0 <= jy < height) or blocked[jy, jx]:
+                    continue
+                if dx and dy and (blocked[iy, jx] or blocked[jy, ix]):
+                    continue
+                graph.add_edge((ix, iy), (jx, jy))
+    a, b = grid.world_to_cell(*start), grid.world_to_cell(*goal)
+    return a in graph and b in graph and nx.has_path(graph, a, b)
+
+
+def assert_reached(code: int, output: str, summary: dict) -> None:
+    assert code == 0, output[-4000:]
+    assert summary['reached'] is True and summary['error'] is None, summary
+    assert summary['reach_time'] > 0
+    assert summary['min_clearance'] > 0, f'collision: {summary}'
+    assert summary['plan_length'] > 0 and summary['optimal_length'] > 0
+    goal = summary['goal']
+    assert math.dist(summary['final_position'], goal) <= GOAL_TOLERANCE + 0.05, summary
+
+
+def test_default_mission_reaches_the_goal(ros_domain: int, tmp_path: Path) -> None:
+    code, output, summary = run_mission(ros_domain, tmp_path / 'run')
+    assert_reached(code, output, summary)
+    assert summary['law'] == 'f3mpi' and summary['planner'] == 'aco'
+    assert (summary['obstacles'], summary['seed'], summary['goal']) == (5, 1, [20.0, 20.0])
+    # the plan is at least as long as the straight line, and the raw ACO grid path is at
+    # least the 8-connected optimum A* found on the same map
+    assert summary['plan_length'] >= math.dist((1, 1), (20, 20)) - 1e-9
+    assert summary['raw_length'] >= summary['optimal_length'] - 1e-9
+    plots = sorted(Path(summary['plots']).glob('*.png'))
+    assert len(plots) >= 4 and all(p.stat().st_size > 10_000 for p in plots)
+    assert (Path(summary['bag']) / 'metadata.yaml').is_file()
+    for key in ('reached', 'reach_time', 'plan_length', 'optimal_length', 'planning_time',
+                'min_clearance', 'bag', 'plots'):
+        assert key in summary
+    for text in ('REACHED', 'plan length', '8-connected optimum', 'planning time',
+                 'reach time', 'min clearance', 'wall time', 'bag', 'plots'):
+        assert text in output
+
+
+def _occupied_cell_centre(obstacles: int, seed: int) -> tuple[float, float]:
+    scenario = thesis_scenario(obstacles, seed)
+    lethal = np.asarray(PlanningGrid(scenario.occupancy).lethal)
+    iy, ix = np.argwhere(lethal)[0]
+    return scenario.occupancy.cell_to_world((int(ix), int(iy)))
+
+
+def _walled_goal_map(directory: Path) -> Path:
+    """A 20 x 20 map (1 m cells, thesis coordinates) whose goal corner is walled off."""
+    size = 20
+    image = np.full((size, size), 254, dtype=np.uint8)  # image row 0 is the top (y = 20)
+    for k in range(14, size):
+        image[size - 1 - 14, k] = 0  # grid row 14 (y = 15): wall from x = 15 to 20
+        image[size - 1 - k, 14] = 0  # grid column 14 (x = 15): wall from y = 15 to 20
+    pgm = directory / 'walled.pgm'
+    pgm.write_bytes(b'P5\n%d %d\n255\n' % (size, size) + image.tobytes())
+    yaml_path = directory / 'walled.yaml'
+    yaml_path.write_text('image: walled.pgm\nresolution: 1.0\norigin: [0.5, 0.5, 0.0]\n'
+                         'negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\nmode: trinary\n')
+    return yaml_path
+
+
+@pytest.mark.parametrize('case', ['goal_in_obstacle', 'goal_outside_map', 'goal_unreachable',
+                                  'goal_nan', 'unknown_law'])
+def test_bad_requests_are_reported(case: str, ros_domain: int, tmp_path: Path) -> None:
+    if case == 'goal_in_obstacle':
+        x, y = _occupied_cell_centre(5, 1)
+        args, status, expected = ['--goal', str(x), str(y)], 4, 'GOAL_OCCUPIED (206)'
+    elif case == 'goal_outside_map':
+        args, status, expected = ['--goal', '50', '50'], 4, 'GOAL_OUTSIDE_MAP (204)'
+    elif case == 'goal_unreachable':
+        map_yaml = _walled_goal_map(tmp_path)
+        args, status, expected = ['--map', str(map_yaml)], 4, 'NO_VALID_PATH (208)'
+    elif case == 'goal_nan':
+        args, status, expected = ['--goal', 'nan', '5'], 4, 'GOAL_OUTSIDE_MAP (204)'
+    else:
+        args, status, expected = ['--law', 'f9m'], 3, "rejected law 'f9m'"
+    code, output, summary = run_mission(ros_domain, tmp_path / 'run', *args, '--no-plots')
+    assert code == status, output[-4000:]
+    assert expected in output and 'FAILED' in output
+    assert summary['reached'] is False and expected in summary['error']
+    assert 'Traceback' not in output
+    if case == 'unknown_law':
+        assert all(name in summary['error'] for name in LAW_NAMES)
+
+
+def seeded_missions(count: int = 20, seed: int = 2013) -> list[tuple[int, int, str]]:
+    """(obstacles 1..10, scenario seed, law) for `count` missions; every law appears."""
+    rng = random.Random(seed)
+    laws = list(LAW_NAMES)
+    rng.shuffle(laws)
+    laws += rng.sample(list(LAW_NAMES), count - len(laws))
+    return [(rng.randint(1, 10), rng.randrange(1000), law) for law in laws]
+
+
+@pytest.mark.parametrize('obstacles,seed,law', seeded_missions())
+def test_seeded_mission(obstacles: int, seed: int, law: str, ros_domain: int,
+                        tmp_path: Path) -> None:
+    scenario = thesis_scenario(obstacles, seed)
+    grid = PlanningGrid(scenario.occupancy, DEFAULT_ROBOT_RADIUS)
+    code, output, summary = run_mission(
+        ros_domain, tmp_path / 'run', '--obstacles', str(obstacles), '--seed', str(seed),
+        '--law', law, '--no-plots', '--real-time-factor', '6')
+    if reachable(grid, scenario.start, scenario.goal):
+        assert_reached(code, output, summary)
+    else:
+        assert code == 4 and 'NO_VALID_PATH' in summary['error'], output[-4000:]
+    # never inside an obstacle, whatever the outcome
+    assert summary['min_clearance'] is None or summary['min_clearance'] > 0
