@@ -1,26 +1,333 @@
-"""Record node: records topics to a rosbag2-compatible MCAP bag."""
+"""Record node: records topics of the graph to a rosbag2-compatible MCAP bag.
+
+The stand-in for ``ros2 bag record -s mcap`` (rosbag2 is not installable here). Every
+``discovery_period`` it lists the graph's topics and subscribes to each new one that is selected
+(all, the ``topics`` list, minus the ``exclude`` regex; hidden topics only when asked), as raw
+CDR, with the QoS rosbag2 would request: reliable and transient local only when every publisher
+offers them, so latched topics (``/map``, ``/plan``) published before the recorder started are
+received. The publishers' QoS profiles and type hash go into the bag.
+
+Callbacks only queue ``(topic, bytes, receive time, source time, sequence)``; a writer thread
+owns the :class:`wmr_sim.bag.BagWriter`, so compression and disk writes never hold up the
+executor. SIGINT or SIGTERM closes the bag cleanly (summary, indexes, metadata.yaml).
+"""
+
+from __future__ import annotations
+
+import functools
+import queue
+import re
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.parameter import Parameter
+
+from .bag import BagError, BagWriter, adapt_request_to_offers
+from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
+from .bag_ros import (
+    describe,
+    float_range,
+    import_message_type,
+    integer_range,
+    qos_from_endpoint,
+    qos_to_rclpy,
+    result,
+)
+
+# Parameters that shape the bag file: fixed once recording started.
+_FIXED_PARAMETERS = ('output', 'compression', 'chunk_size', 'queue_depth', 'discovery_period')
+
+
+def default_output(now: float | None = None) -> str:
+    """``runs/<timestamp>/bag`` relative to the working directory."""
+    stamp = time.strftime('%Y-%m-%d_%H-%M-%S', time.localtime(now))
+    return str(Path('runs') / stamp / 'bag')
+
+
+def is_hidden_topic(name: str) -> bool:
+    """A topic with a name token starting with ``_`` (ROS 2's hidden topics)."""
+    return any(token.startswith('_') for token in name.split('/') if token)
+
+
+@dataclass(frozen=True)
+class TopicSelection:
+    """Which topics to record: ``topics`` (empty: all), minus ``exclude``; hidden if asked."""
+
+    topics: tuple[str, ...] = ()
+    exclude: str = ''
+    include_hidden: bool = False
+
+    def selects(self, name: str) -> bool:
+        if self.exclude and re.search(self.exclude, name):
+            return False
+        if self.topics:
+            return name in self.topics
+        return self.include_hidden or not is_hidden_topic(name)
+
+
+def _validate(name: str, value: Any) -> str | None:
+    """Why ``value`` is not acceptable for parameter ``name`` (None when it is)."""
+    if name == 'exclude':
+        try:
+            re.compile(value)
+        except re.error as error:
+            return f"exclude '{value}' is not a valid regular expression: {error}"
+    elif name == 'topics':
+        for topic in value or ():
+            if not topic or not topic.startswith('/') and not re.match(r'^[A-Za-z_~]', topic):
+                return f"topics entry '{topic}' is not a topic name"
+    elif name == 'compression':
+        if value not in COMPRESSIONS:
+            return f"compression '{value}' is not one of {sorted(COMPRESSIONS)}"
+    elif name == 'chunk_size':
+        if not 1024 <= value <= 64 * 1024 * 1024:
+            return f'chunk_size {value} is outside [1024, 67108864] bytes'
+    elif name == 'queue_depth':
+        if not 1 <= value <= 100000:
+            return f'queue_depth {value} is outside [1, 100000]'
+    elif name == 'discovery_period':
+        if not 0.01 <= value <= 10.0:
+            return f'discovery_period {value} s is outside [0.01, 10] s'
+    return None
+
+
+class _BagWriterThread(threading.Thread):
+    """Owns the BagWriter; applies queued topic registrations and messages in order."""
+
+    def __init__(self, writer: BagWriter, logger: Any) -> None:
+        super().__init__(name='bag_writer', daemon=True)
+        self.writer = writer
+        self.logger = logger
+        self.items: queue.SimpleQueue = queue.SimpleQueue()
+        self.written = 0
+        self.failed: str | None = None
+
+    def run(self) -> None:
+        while True:
+            item = self.items.get()
+            if item is None:
+                return
+            if self.failed is not None:
+                continue
+            try:
+                if item[0] is None:  # ('topic', ...) registration
+                    _, name, type_name, profiles, type_hash = item
+                    self.writer.add_topic(name, type_name, offered_qos_profiles=profiles,
+                                          type_description_hash=type_hash)
+                else:
+                    self.writer.write(*item)
+                    self.written += 1
+            except (BagError, OSError) as error:
+                self.failed = str(error)
+                self.logger.error(f'writing the bag failed, recording stopped: {error}')
+
+    def finish(self) -> Any:
+        self.items.put(None)
+        self.join()
+        return self.writer.close()
 
 
 class RecordNode(Node):
-    """Placeholder node: starts, announces itself and spins."""
+    """Records the selected topics into ``output`` until shut down."""
 
     def __init__(self) -> None:
         super().__init__('record')
-        self.get_logger().info('record started (placeholder)')
+        self._started = False
+        self._pending_selection: list[Parameter] | None = None
+        self.add_on_set_parameters_callback(self.parameters_callback)
+        self._declare_parameters()
+        output = self.get_parameter('output').value or default_output()
+        self.selection = self._selection()
+        self.queue_depth = int(self.get_parameter('queue_depth').value)
+        writer = BagWriter(output,
+                           compression=self.get_parameter('compression').value,
+                           chunk_size=int(self.get_parameter('chunk_size').value))
+        self.bag_directory = writer.directory
+        self.writer_thread = _BagWriterThread(writer, self.get_logger())
+        self.writer_thread.start()
+        self.recorded: dict[str, Any] = {}  # topic -> subscription
+        self.received: dict[str, int] = {}
+        self._skipped: set[str] = set()
+        self._closed = False
+        self._use_sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._started = True
+        period = float(self.get_parameter('discovery_period').value)
+        # discovery runs on the steady clock: with use_sim_time it must run before /clock
+        self.discovery_timer = self.create_timer(
+            period, self.discovery_callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'recording to {writer.path}')
+        self.discovery_callback()
+
+    # --- parameters -----------------------------------------------------------------------------
+
+    def _declare_parameters(self) -> None:
+        self.declare_parameter('output', '', describe(
+            'bag directory to create (must not exist); empty: runs/<timestamp>/bag'))
+        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, describe(
+            'topics to record; empty or unset: every topic of the graph'))
+        self.declare_parameter('exclude', '', describe(
+            'regular expression (re.search); matching topics are not recorded'))
+        self.declare_parameter('include_hidden', False, describe(
+            'also record hidden topics (a name token starting with _) when topics is empty'))
+        self.declare_parameter('compression', 'zstd', describe(
+            'chunk compression', additional_constraints='zstd or none'))
+        self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, describe(
+            '[bytes] uncompressed size at which a chunk is written; a SIGKILL loses at most '
+            'the last chunk', integer_range=integer_range(1024, 64 * 1024 * 1024)))
+        self.declare_parameter('queue_depth', 1000, describe(
+            'history depth of each subscription (keep_last); large so bursts are not dropped',
+            integer_range=integer_range(1, 100000)))
+        self.declare_parameter('discovery_period', 0.1, describe(
+            '[s] how often the graph is searched for new topics',
+            floating_point_range=float_range(0.01, 10.0)))
+
+    def parameters_callback(self, parameters: list[Parameter]) -> Any:
+        for parameter in parameters:
+            if self._started and parameter.name in _FIXED_PARAMETERS:
+                return result(f'{parameter.name} cannot change while recording; '
+                              'restart the recorder')
+            reason = _validate(parameter.name, parameter.value)
+            if reason is not None:
+                return result(reason)
+        if self._started:
+            names = {p.name for p in parameters}
+            if names & {'topics', 'exclude', 'include_hidden'}:
+                self._skipped.clear()
+                self._pending_selection = parameters
+        return result(None)
+
+    def _selection(self) -> TopicSelection:
+        topics = self.get_parameter_or('topics', Parameter('topics', value=[])).value or ()
+        names = tuple(t if t.startswith('/') else '/' + t for t in topics)
+        return TopicSelection(names, self.get_parameter('exclude').value,
+                              bool(self.get_parameter('include_hidden').value))
+
+    # --- discovery and subscriptions ------------------------------------------------------------
+
+    def discovery_callback(self) -> None:
+        if self._closed:
+            return
+        if self._pending_selection is not None:
+            self._pending_selection = None
+            self.selection = self._selection()
+        if self._use_sim_time and self.get_clock().now().nanoseconds == 0:
+            return  # rosbag2 waits for /clock before subscribing when on sim time
+        for name, types in self.get_topic_names_and_types():
+            if name in self.recorded or name in self._skipped:
+                continue
+            if not self.selection.selects(name):
+                continue
+            self._subscribe(name, types)
+
+    def _subscribe(self, name: str, types: list[str]) -> None:
+        if len(types) != 1:
+            self.get_logger().warning(f"topic '{name}' has several types {types}; not recorded")
+            self._skipped.add(name)
+            return
+        type_name = types[0]
+        publishers = self.get_publishers_info_by_topic(name)
+        if not publishers:
+            return  # no publisher yet: its QoS is unknown; try again at the next discovery
+        try:
+            message_type = import_message_type(type_name)
+        except BagError as error:
+            self.get_logger().warning(f"topic '{name}' not recorded: {error}")
+            self._skipped.add(name)
+            return
+        offers = [qos_from_endpoint(info) for info in publishers]
+        hashes = {str(info.topic_type_hash) for info in publishers}
+        type_hash = hashes.pop() if len(hashes) == 1 else ''
+        if type_hash.startswith('RIHS00') or not type_hash.startswith('RIHS'):
+            type_hash = None  # let the writer read it from the installed type description
+        request = adapt_request_to_offers(offers, depth=self.queue_depth)
+        self.writer_thread.items.put((None, name, type_name, offers, type_hash))
+        self.received[name] = 0
+        callback = functools.partial(self.message_callback, name)
+        self.recorded[name] = self.create_subscription(
+            message_type, name, callback, qos_to_rclpy(request), raw=True)
+        self.get_logger().info(
+            f"subscribed to '{name}' [{type_name}] ({request.reliability}, {request.durability})")
+
+    def message_callback(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        if self._use_sim_time:
+            log_time = self.get_clock().now().nanoseconds
+        else:
+            log_time = info.get('received_timestamp') or time.time_ns()
+        sequence = info.get('publication_sequence_number')
+        self.writer_thread.items.put(
+            (topic, data, log_time, info.get('source_timestamp') or log_time, sequence))
+        self.received[topic] += 1
+
+    # --- closing --------------------------------------------------------------------------------
+
+    def close_bag(self) -> None:
+        """Stop subscribing and close the bag (summary, indexes, metadata.yaml)."""
+        if self._closed:
+            return
+        self._closed = True
+        for subscription in self.recorded.values():
+            try:
+                self.destroy_subscription(subscription)
+            except Exception:  # noqa: BLE001 - the context may already be shut down
+                pass
+        metadata = self.writer_thread.finish()
+        if self.writer_thread.failed:
+            self.get_logger().error(f'bag {self.bag_directory} is incomplete: '
+                                    f'{self.writer_thread.failed}')
+        self.get_logger().info(
+            f'bag closed: {metadata.message_count} messages on '
+            f'{len(metadata.topics_with_message_count)} topics in {self.bag_directory}')
+
+    def total_received(self) -> int:
+        return sum(self.received.values())
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = RecordNode()
+def _drain(node: RecordNode, executor: SingleThreadedExecutor, timeout: float = 2.0) -> None:
+    """Take what the middleware already delivered, so a stop signal loses no message."""
+    deadline = time.monotonic() + timeout
+    idle_rounds = 0
+    while idle_rounds < 3 and time.monotonic() < deadline and node.context.ok():
+        before = node.total_received()
+        executor.spin_once(timeout_sec=0.05)
+        idle_rounds = idle_rounds + 1 if node.total_received() == before else 0
+
+
+def main(args: list[str] | None = None) -> None:
+    # rclpy's own SIGINT/SIGTERM handlers shut the context down at once, dropping what the
+    # middleware has delivered but the recorder has not taken yet; ours only ask the loop to stop,
+    # so the recorder drains, then closes the bag.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signal_number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signal_number, lambda *_: stop.set())
     try:
-        rclpy.spin(node)
+        node = RecordNode()
+    except (BagError, InvalidParameterValueException, InvalidParameterTypeException) as error:
+        rclpy.logging.get_logger('record').error(f'cannot start recording: {error}')
+        rclpy.try_shutdown()
+        sys.exit(1)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        _drain(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        node.close_bag()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
 

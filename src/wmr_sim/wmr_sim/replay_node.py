@@ -1,26 +1,306 @@
-"""Replay node: plays a recorded bag back onto the graph."""
+"""Replay node: plays a recorded bag back onto the graph, standing in for the simulator.
+
+The stand-in for ``ros2 bag play``. It reads a bag directory or a single ``.mcap`` (complete, or
+truncated by a killed recorder: then the complete chunks, and it says how much) with
+:class:`wmr_sim.bag.BagReader` and publishes every selected message on its original topic, with
+the QoS its publishers offered when it was recorded (rosbag2's rule: the recorded profile when
+they agree, else the default), at the recorded log-time spacing divided by ``rate``. Payloads go
+out byte for byte as recorded.
+
+With ``start_offset``, the last message before the offset of each transient local (latched)
+topic is published first, so a replay started mid-run still provides ``/map`` and ``/plan``.
+
+Clock: sim-time nodes need ``/clock``. If the bag recorded ``/clock`` (the simulator's) and it is
+played, that is the clock. Otherwise, with ``publish_clock``, the node publishes ``/clock`` from
+the log: before each message, the message's log time (like ``ros2 bag play --clock`` driven by
+the playback time).
+"""
+
+from __future__ import annotations
+
+import gc
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Iterator
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from .bag import BagError, BagMessage, BagReader, adapt_offer_to_recorded_offers
+from .bag_ros import describe, float_range, import_message_type, qos_to_rclpy, result
+
+CLOCK_TOPIC = '/clock'
+VOLATILE_DEPTH = 1000  # history of volatile publishers: slow subscribers must not drop messages
+LATCHED_DEPTH = 10  # rosbag2's playback history, also what late joiners of latched topics get
+_BUSY_WAIT = 0.0005  # [s] the last part of each wait is spent polling, for timing precision
+
+
+@dataclass(frozen=True)
+class PlaybackSettings:
+    """What to play and how (all validated)."""
+
+    bag: str
+    rate: float = 1.0
+    loop: bool = False
+    topics: tuple[str, ...] = ()
+    start_offset: float = 0.0  # [s] from the bag's first message
+    publish_clock: bool = True
+    wait_for_subscribers: bool = False
+    wait_timeout: float = 10.0  # [s]
+    delay: float = 0.0  # [s] before playing (after the wait for subscribers)
+
+
+def _validate(name: str, value: Any) -> str | None:
+    if name == 'bag' and not value:
+        return 'bag must name a bag directory or a .mcap file'
+    if name == 'rate' and not 0.01 <= value <= 100.0:
+        return f'rate {value} is outside [0.01, 100]'
+    if name == 'start_offset' and not 0.0 <= value <= 1e6:
+        return f'start_offset {value} s is outside [0, 1e6] s'
+    if name == 'wait_timeout' and not 0.0 <= value <= 600.0:
+        return f'wait_timeout {value} s is outside [0, 600] s'
+    if name == 'delay' and not 0.0 <= value <= 600.0:
+        return f'delay {value} s is outside [0, 600] s'
+    return None
+
+
+def schedule(messages: Iterator[BagMessage], first_log_time: int, rate: float,
+             wall_start: float) -> Iterator[tuple[float, BagMessage]]:
+    """``(wall time [s] to publish at, message)``: recorded log-time spacing divided by rate."""
+    for message in messages:
+        yield wall_start + (message.log_time - first_log_time) / 1e9 / rate, message
+
+
+def _sleep_until(deadline: float, stop: threading.Event) -> bool:
+    """Wait for the monotonic ``deadline``; False if asked to stop meanwhile."""
+    while True:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return not stop.is_set()
+        if remaining > _BUSY_WAIT:
+            if stop.wait(remaining - _BUSY_WAIT):
+                return False
+        elif stop.is_set():
+            return False
 
 
 class ReplayNode(Node):
-    """Placeholder node: starts, announces itself and spins."""
+    """Publishes a bag's messages at their recorded timing."""
 
     def __init__(self) -> None:
         super().__init__('replay')
-        self.get_logger().info('replay started (placeholder)')
+        self._started = False
+        self.add_on_set_parameters_callback(self.parameters_callback)
+        self.settings = self._declare_parameters()
+        self.reader = BagReader(self.settings.bag)
+        for recovery in self.reader.recovered:
+            self.get_logger().warning(recovery.describe())
+        self.publishers_by_topic = self._create_publishers()
+        self.clock_publisher = None
+        if self.settings.publish_clock and CLOCK_TOPIC not in self.publishers_by_topic:
+            self.clock_publisher = self.create_publisher(
+                Clock, CLOCK_TOPIC, QoSProfile(depth=VOLATILE_DEPTH,
+                                               reliability=ReliabilityPolicy.RELIABLE))
+        self.published = 0
+        self.finished = threading.Event()
+        self.stop_requested = threading.Event()
+        self._started = True
+        self.player = threading.Thread(target=self.play, name='player', daemon=True)
+        self.player.start()
+
+    # --- parameters -----------------------------------------------------------------------------
+
+    def _declare_parameters(self) -> PlaybackSettings:
+        self.declare_parameter('bag', '', describe(
+            'bag directory or single .mcap file to play', read_only=True))
+        self.declare_parameter('rate', 1.0, describe(
+            'playback speed: recorded timing divided by rate',
+            floating_point_range=float_range(0.01, 100.0), read_only=True))
+        self.declare_parameter('loop', False, describe(
+            'play again from the start when the bag ends', read_only=True))
+        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, describe(
+            'topics to play; empty or unset: all', read_only=True))
+        self.declare_parameter('start_offset', 0.0, describe(
+            "[s] skip this much of the bag's beginning",
+            floating_point_range=float_range(0.0, 1e6), read_only=True))
+        self.declare_parameter('publish_clock', True, describe(
+            'publish /clock from the log time when the bag has no /clock of its own',
+            read_only=True))
+        self.declare_parameter('wait_for_subscribers', False, describe(
+            'before playing, wait until every topic has a subscriber (or wait_timeout)',
+            read_only=True))
+        self.declare_parameter('wait_timeout', 10.0, describe(
+            '[s] longest wait for subscribers', floating_point_range=float_range(0.0, 600.0),
+            read_only=True))
+        self.declare_parameter('delay', 0.0, describe(
+            '[s] pause before playing (after any wait for subscribers), e.g. to let discovery '
+            'settle', floating_point_range=float_range(0.0, 600.0), read_only=True))
+        topics = self.get_parameter_or('topics', Parameter('topics', value=[])).value or ()
+        return PlaybackSettings(
+            bag=self.get_parameter('bag').value,
+            rate=float(self.get_parameter('rate').value),
+            loop=bool(self.get_parameter('loop').value),
+            topics=tuple(t if t.startswith('/') else '/' + t for t in topics),
+            start_offset=float(self.get_parameter('start_offset').value),
+            publish_clock=bool(self.get_parameter('publish_clock').value),
+            wait_for_subscribers=bool(self.get_parameter('wait_for_subscribers').value),
+            wait_timeout=float(self.get_parameter('wait_timeout').value),
+            delay=float(self.get_parameter('delay').value))
+
+    def parameters_callback(self, parameters: list[Parameter]) -> Any:
+        for parameter in parameters:
+            if self._started and parameter.name != 'use_sim_time':
+                return result(f'{parameter.name} cannot change during playback; restart replay')
+            reason = _validate(parameter.name, parameter.value)
+            if reason is not None:
+                return result(reason)
+        return result(None)
+
+    # --- publishers -----------------------------------------------------------------------------
+
+    def _create_publishers(self) -> dict[str, Any]:
+        wanted = self.settings.topics or tuple(self.reader.topics)
+        missing = [t for t in wanted if t not in self.reader.topics]
+        for topic in missing:
+            self.get_logger().warning(f"topic '{topic}' is not in {self.reader.path}; ignored")
+        publishers: dict[str, Any] = {}
+        self.latched_topics: list[str] = []
+        for topic in wanted:
+            summary = self.reader.topics.get(topic)
+            if summary is None:
+                continue
+            try:
+                message_type = import_message_type(summary.type)
+            except BagError as error:
+                self.get_logger().warning(f"topic '{topic}' cannot be played: {error}")
+                continue
+            recorded = list(summary.offered_qos_profiles)
+            latched = bool(recorded) and recorded[0].durability == 'transient_local'
+            profile, agreed = adapt_offer_to_recorded_offers(
+                recorded, depth=LATCHED_DEPTH if latched else VOLATILE_DEPTH)
+            if not agreed:
+                self.get_logger().warning(
+                    f"the recorded publishers of '{topic}' offered different QoS; "
+                    'playing it with the default profile')
+            publishers[topic] = self.create_publisher(message_type, topic, qos_to_rclpy(profile))
+            if profile.durability == 'transient_local':
+                self.latched_topics.append(topic)
+        if not publishers:
+            raise BagError(f'{self.reader.path}: nothing to play (selected topics: '
+                           f'{list(wanted) or "none"}, in the bag: {sorted(self.reader.topics)})')
+        return publishers
+
+    def _wait_for_subscribers(self) -> None:
+        deadline = time.monotonic() + self.settings.wait_timeout
+        while time.monotonic() < deadline and not self.stop_requested.is_set():
+            lonely = [t for t, p in self.publishers_by_topic.items()
+                      if p.get_subscription_count() == 0]
+            if not lonely:
+                return
+            time.sleep(0.05)
+        self.get_logger().warning(f'playing although these topics have no subscriber: {lonely}')
+
+    # --- playback -------------------------------------------------------------------------------
+
+    def play(self) -> None:
+        """Thread body: publish the bag (again and again with loop), then wait for acks."""
+        try:
+            if self.settings.wait_for_subscribers:
+                self._wait_for_subscribers()
+            if self.settings.delay > 0.0 and self.stop_requested.wait(self.settings.delay):
+                return
+            start = self.reader.start_time
+            if start is None:
+                self.get_logger().warning(f'{self.reader.path} holds no messages')
+                return
+            first = start + int(self.settings.start_offset * 1e9)
+            while not self.stop_requested.is_set():
+                count = self._play_once(first)
+                self.get_logger().info(f'played {count} messages from {self.reader.path}')
+                if not self.settings.loop or count == 0:
+                    break
+            self._wait_for_acknowledgements()
+        except BagError as error:
+            self.get_logger().error(f'playback stopped: {error}')
+        finally:
+            self.finished.set()
+
+    def _latched_state(self, first_log_time: int) -> list[BagMessage]:
+        """The last message before ``first_log_time`` of each transient local topic."""
+        if first_log_time <= (self.reader.start_time or 0) or not self.latched_topics:
+            return []
+        last: dict[str, BagMessage] = {}
+        for message in self.reader.messages(self.latched_topics):
+            if message.log_time >= first_log_time:
+                break
+            last[message.topic] = message
+        return sorted(last.values(), key=lambda m: m.log_time)
+
+    def _play_once(self, first_log_time: int) -> int:
+        selected = list(self.publishers_by_topic)
+        count = 0
+        # a latched topic's state at the start offset (e.g. /map) is published first
+        for message in self._latched_state(first_log_time):
+            self.publishers_by_topic[message.topic].publish(message.data)
+            count += 1
+        messages = self.reader.messages(selected, start_time=first_log_time)
+        last_clock = None
+        # A garbage collection of this process's objects stalls for tens of ms; messages hold no
+        # reference cycles, so collection can wait until the end of the pass.
+        gc.freeze()
+        gc.disable()
+        try:
+            for wall_time, message in schedule(messages, first_log_time, self.settings.rate,
+                                               time.monotonic()):
+                if not _sleep_until(wall_time, self.stop_requested):
+                    break
+                if self.clock_publisher is not None and message.log_time != last_clock:
+                    self.clock_publisher.publish(Clock(clock=_time(message.log_time)))
+                    last_clock = message.log_time
+                self.publishers_by_topic[message.topic].publish(message.data)
+                count += 1
+        finally:
+            gc.enable()
+            gc.unfreeze()
+        self.published += count
+        return count
+
+    def _wait_for_acknowledgements(self) -> None:
+        for publisher in self.publishers_by_topic.values():
+            publisher.wait_for_all_acked(Duration(seconds=5))
 
 
-def main(args=None) -> None:
+def _time(nanoseconds: int) -> Time:
+    return Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
+
+
+def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
-    node = ReplayNode()
     try:
-        rclpy.spin(node)
+        node = ReplayNode()
+    except (BagError, InvalidParameterValueException, InvalidParameterTypeException) as error:
+        rclpy.logging.get_logger('replay').error(f'cannot replay: {error}')
+        rclpy.try_shutdown()
+        sys.exit(1)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok() and not node.finished.is_set():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        node.stop_requested.set()
+        node.player.join(timeout=10.0)
         node.destroy_node()
         rclpy.try_shutdown()
 

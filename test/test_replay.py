@@ -1,0 +1,168 @@
+"""The replay executable: round trip through a second recording, playback options, bad input.
+
+Round trip: a run recorded by ``record`` is replayed while ``record`` runs again; both bags must
+hold the same topics and the same payload bytes in the same order, with relative timing within
+5 ms. Options (rate, loop, topics, start_offset), the recorded QoS and /clock from the log are
+observed by a probe subscribing like any node would.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from test_record import NOT_ROSOUT, published_counts, start_publisher, wait_for_output
+from wmr_sim.bag import BagReader, BagWriter, QosProfile
+
+ROUND_TRIP_TIMING = 5e-3  # [s]
+# Log times are receive times in two recordings, each carrying the operating system's scheduling
+# noise; on a loaded shared machine single messages arrive tens of ms late. So the test asserts
+# the 5 ms on 90 % of the messages, a median within 1 ms, and no message off by 50 ms;
+# bench/record_bench.py measures the whole distribution on a quiet machine.
+
+
+def test_round_trip_gives_the_same_payloads_in_the_same_order_and_timing(
+        graph, ros_probe, tmp_path):
+    first, second = tmp_path / 'first', tmp_path / 'second'
+    publisher = start_publisher(graph, '--count', '200', '--rate', '100')
+    wait_for_output(ros_probe, publisher, 'LATCHED published')
+    recorder = graph.start('wmr_sim', 'record', name='record_first',
+                           parameters={'output': str(first), 'exclude': NOT_ROSOUT})
+    published_counts(ros_probe, publisher)
+    assert recorder.stop(timeout=20) == 0, recorder.output()
+
+    recorder = graph.start('wmr_sim', 'record', name='record_second',
+                           parameters={'output': str(second), 'exclude': NOT_ROSOUT})
+    wait_for_output(ros_probe, recorder, 'recording to')
+    replay = graph.start('wmr_sim', 'replay', parameters={
+        'bag': str(first), 'wait_for_subscribers': True, 'wait_timeout': 60.0, 'delay': 1.0})
+    ros_probe.wait_for(lambda: not replay.alive(), 120.0, 'replay to finish')
+    assert replay.returncode == 0, replay.output()
+    assert recorder.stop(timeout=20) == 0, recorder.output()
+
+    original, again = BagReader(first), BagReader(second)
+    assert set(again.topics) == set(original.topics)
+    assert {'/clock', '/map', '/odom', '/controller/state'} <= set(original.topics)
+    offsets = []
+    for topic in original.topics:
+        recorded = list(original.messages([topic]))
+        replayed = list(again.messages([topic]))
+        assert [m.data for m in replayed] == [m.data for m in recorded], topic
+        offsets += [b.log_time - a.log_time for a, b in zip(recorded, replayed)]
+    offsets = np.array(offsets) * 1e-9
+    deviation = np.abs(offsets - np.median(offsets))
+    shown = (f'relative timing deviation: median {np.median(deviation) * 1e3:.2f} ms, '
+             f'90th percentile {np.percentile(deviation, 90) * 1e3:.2f} ms, '
+             f'max {deviation.max() * 1e3:.2f} ms')
+    assert np.percentile(deviation, 90) <= ROUND_TRIP_TIMING, shown
+    assert np.median(deviation) <= 1e-3, shown
+    assert deviation.max() <= 10 * ROUND_TRIP_TIMING, shown
+
+
+@pytest.fixture
+def synthetic_bag(tmp_path):
+    """2 s of /odom at 50 Hz, /chatter at 5 Hz and a latched /map; no /clock."""
+    writer = BagWriter(tmp_path / 'synthetic')
+    writer.add_topic('/odom', 'nav_msgs/msg/Odometry', offered_qos_profiles=[QosProfile()])
+    writer.add_topic('/chatter', 'std_msgs/msg/String', offered_qos_profiles=[QosProfile()])
+    writer.add_topic('/map', 'nav_msgs/msg/OccupancyGrid', offered_qos_profiles=[QosProfile(
+        history='keep_last', depth=1, durability='transient_local')])
+    start = 5_000_000_000
+    grid = OccupancyGrid()
+    grid.info.width = grid.info.height = 2
+    grid.data = [0, 100, 0, 0]
+    writer.write('/map', serialize_message(grid), start)
+    for i in range(100):
+        odometry = Odometry()
+        odometry.header.stamp.sec = i
+        writer.write('/odom', serialize_message(odometry), start + i * 20_000_000)
+        if i % 10 == 0:
+            writer.write('/chatter', serialize_message(String(data=str(i))),
+                         start + i * 20_000_000 + 1)
+    writer.close()
+    return tmp_path / 'synthetic'
+
+
+class Collector:
+    """Raw messages and receive times of one topic, in the probe."""
+
+    def __init__(self, probe, message_type, topic, qos=None):
+        self.items: list[tuple[bytes, int]] = []
+        self.lock = threading.Lock()
+        self.subscription = probe.node.create_subscription(
+            message_type, topic, self.callback, qos or QoSProfile(depth=1000), raw=True)
+
+    def callback(self, data, info):
+        with self.lock:
+            self.items.append((data, info['received_timestamp']))
+
+    def count(self) -> int:
+        with self.lock:
+            return len(self.items)
+
+
+def test_rate_loop_offset_topics_qos_and_clock(graph, ros_probe, synthetic_bag):
+    odom = Collector(ros_probe, Odometry, '/odom')
+    clock = Collector(ros_probe, Clock, '/clock')
+    replay = graph.start('wmr_sim', 'replay', parameters={
+        'bag': str(synthetic_bag), 'rate': 2.0, 'loop': True, 'start_offset': 1.0,
+        'topics': ['/odom', '/map'], 'wait_for_subscribers': True, 'wait_timeout': 2.0})
+    ros_probe.wait_for(lambda: odom.count() >= 120, 90.0, 'two loops of /odom')
+    # a late subscriber still gets the latched /map: replay offers the recorded QoS
+    latched = Collector(ros_probe, OccupancyGrid, '/map',
+                        QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    ros_probe.wait_for(lambda: latched.count() == 1, 30.0, 'latched /map')
+    durability = {info.qos_profile.durability
+                  for info in ros_probe.node.get_publishers_info_by_topic('/map')}
+    assert durability == {DurabilityPolicy.TRANSIENT_LOCAL}
+    assert ros_probe.node.get_publishers_info_by_topic('/chatter') == []  # not selected
+    replay.stop()
+
+    reader = BagReader(synthetic_bag)
+    played = [m for m in reader.messages(['/odom'])
+              if m.log_time >= reader.start_time + 1_000_000_000]
+    assert len(played) == 50
+    (latched_map,) = reader.messages(['/map'])  # recorded before the offset, published first
+    assert latched.items[0][0] == latched_map.data
+    received = [data for data, _t in odom.items]
+    assert received[:100] == [m.data for m in played] * 2  # byte-identical, looped
+    times = np.array([t for _d, t in odom.items[:50]]) * 1e-9
+    assert np.median(np.diff(times)) == pytest.approx(0.010, abs=0.003)  # 20 ms / rate 2
+    # /clock follows the log: every value is the log time of a played message
+    from rclpy.serialization import deserialize_message
+
+    values = [deserialize_message(data, Clock).clock for data, _t in clock.items]
+    nanoseconds = [v.sec * 10**9 + v.nanosec for v in values]
+    log_times = {m.log_time for m in reader.messages(['/odom', '/map'])}
+    assert nanoseconds and set(nanoseconds) <= log_times
+    assert min(nanoseconds) >= reader.start_time + 1_000_000_000
+
+
+@pytest.mark.parametrize('make_input, message', [
+    (lambda d: d / 'missing', 'no such bag directory or .mcap file'),
+    (lambda d: (d / 'text.mcap').write_text('not a bag') and d / 'text.mcap',
+     'not an MCAP file'),
+])
+def test_bad_bags_stop_replay_with_a_clear_message(graph, ros_probe, tmp_path, make_input,
+                                                   message):
+    replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(make_input(tmp_path))})
+    ros_probe.wait_for(lambda: not replay.alive(), 60.0, 'replay to exit')
+    assert replay.returncode == 1
+    assert 'cannot replay' in replay.output() and message in replay.output()
+    assert 'Traceback' not in replay.output()
+
+
+def test_selecting_no_recorded_topic_is_an_error(graph, ros_probe, synthetic_bag):
+    replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(synthetic_bag),
+                                                          'topics': ['/nothing']})
+    ros_probe.wait_for(lambda: not replay.alive(), 60.0, 'replay to exit')
+    assert replay.returncode == 1
+    assert "topic '/nothing' is not in" in replay.output()
+    assert 'nothing to play' in replay.output() and 'Traceback' not in replay.output()
