@@ -197,7 +197,7 @@ def test_gives_up_waiting_after_command_wait(motor) -> None:
     tick(motor, 3 * TICK)  # waits for the answer to 20 ms
     motor.wait_timer_callback()  # not yet: command_wait (0.5 s wall) has not passed
     assert published_stamps(motor)[-1] == 3 * TICK
-    motor.deferred_since = time.monotonic() - 1.0
+    motor.deferred_since = time.monotonic() - 100.0
     motor.wait_timer_callback()
     assert published_stamps(motor)[-1] == 4 * TICK
     tick(motor, 4 * TICK)  # no longer expecting: runs at once
@@ -231,3 +231,13 @@ def test_an_answer_processed_early_still_applies_one_tick_later(motor) -> None:
     tick(motor, 3 * TICK)
     reference = expected_states([(0.0, 30), (3.0, 10)])[-1]
     assert motor.joint_pub.messages[-1].position[0] == pytest.approx(reference[-1], rel=1e-12)
+
+
+def test_a_zero_stamp_at_t0_is_the_answer_to_tick_0(motor) -> None:
+    tick(motor, 0)  # integrated [0, 10 ms)
+    command(motor, 1.0, stamp=0)  # the controller's answer to /clock 0 (stamp 0 = t 0)
+    tick(motor, TICK)  # governed by it: runs
+    tick(motor, 2 * TICK)  # needs the answer to 10 ms: waits
+    assert published_stamps(motor) == [TICK, 2 * TICK]
+    command(motor, 1.0, stamp=TICK)
+    assert published_stamps(motor) == [TICK, 2 * TICK, 3 * TICK]

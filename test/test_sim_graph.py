@@ -18,6 +18,7 @@ from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -59,7 +60,7 @@ class Recorder:
         self.odom: list[Odometry] = []
         self.wheel_speeds: list[WheelSpeeds] = []
         self.joint_states: list[JointState] = []
-        qos = QoSProfile(depth=1000)
+        qos = QoSProfile(depth=5000)  # a starved probe must not lose samples
         self.probe = probe
         node = probe.node
         self.subscriptions = [  # (subscription, publishers it must be matched with)
@@ -69,7 +70,7 @@ class Recorder:
                                       qos), 1),
             (node.create_subscription(JointState, '/joint_states', self.joint_states.append,
                                       qos), 2)]
-        self.cmd_pub = node.create_publisher(WheelSpeeds, '/wheel_cmd', QoSProfile(depth=10))
+        self.cmd_pub = node.create_publisher(WheelSpeeds, '/wheel_cmd', QoSProfile(depth=100))
 
     def latest_odom_time(self) -> float:
         return seconds(self.odom[-1].header.stamp) if self.odom else -1.0
@@ -82,6 +83,10 @@ class Recorder:
                             for sub, count in self.subscriptions))
         self.probe.wait_for(matched, STARTUP_TIMEOUT, 'the probe matched with motors and robot')
 
+    def delivered(self) -> None:
+        """Every command published so far is in both motors' queues."""
+        assert self.cmd_pub.wait_for_all_acked(timeout=Duration(seconds=STARTUP_TIMEOUT))
+
     def unpause(self) -> None:
         client = self.probe.node.create_client(SetParameters, '/robot/set_parameters')
         request = SetParameters.Request(
@@ -90,15 +95,15 @@ class Recorder:
         assert response.results[0].successful, response.results[0].reason
 
 
-def start_motors(graph) -> None:
+def start_motors(graph, **parameters) -> None:
     for side in ('left', 'right'):
         graph.start('wmr_sim', 'motor', name=f'motor_{side}', params_file=PARAMS_FILE,
-                    parameters={'side': side, 'use_sim_time': True})
+                    parameters={'side': side, 'use_sim_time': True, **parameters})
 
 
-def start_graph(graph, recorder: Recorder, real_time_factor: float) -> None:
+def start_graph(graph, recorder: Recorder, real_time_factor: float, **motor_parameters) -> None:
     """Motors and a paused robot; returns once the probe is matched with all of them."""
-    start_motors(graph)
+    start_motors(graph, **motor_parameters)
     graph.start('wmr_sim', 'robot', name='robot', params_file=PARAMS_FILE,
                 parameters={'real_time_factor': real_time_factor, 'paused': True})
     recorder.wait_until_matched()
@@ -143,10 +148,11 @@ def test_open_loop_graph_equals_the_batch_simulator(graph, ros_probe) -> None:
     start_graph(graph, recorder, real_time_factor=4.0)
     for stamp, (left, right) in SCHEDULE:  # all stamped in the future: applied at the stamp
         publish(recorder, stamp, left, right)
-        time.sleep(0.02)  # keep well inside the depth-10 queue
+    recorder.delivered()
     recorder.unpause()
-    ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 10.0, STARTUP_TIMEOUT,
-                       '/odom at 10 s of sim time')
+    ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 10.0 and recorder.clock
+                       and seconds(recorder.clock[-1].clock) >= 10.0, STARTUP_TIMEOUT,
+                       '/odom and /clock at 10 s of sim time')
 
     odom = next(o for o in recorder.odom if seconds(o.header.stamp) >= 10.0)
     t_end = seconds(odom.header.stamp)
@@ -201,10 +207,9 @@ def test_timeout_stops_the_robot_and_bad_commands_are_rejected(graph, ros_probe)
     recorder = Recorder(ros_probe)
     start_graph(graph, recorder, real_time_factor=4.0)
     publish(recorder, 0.2, 1.0, 1.0)  # then silence: cmd_timeout (0.5 s) ends it at 0.7 s
-    time.sleep(0.02)
     publish(recorder, 0.4, float('nan'), 2.0)  # rejected: would otherwise take over at 0.4 s
-    time.sleep(0.02)
     publish(recorder, 0.4, 2.0, math.inf)
+    recorder.delivered()
     recorder.unpause()
     ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 1.5, STARTUP_TIMEOUT,
                        '/odom at 1.5 s of sim time')
@@ -248,8 +253,16 @@ def test_controller_commands_apply_one_tick_later(graph, ros_probe) -> None:
             publish(recorder, stamp * 1e-9, *sent[stamp])
 
     ros_probe.node.create_subscription(Clock, '/clock', clock_callback, QoSProfile(depth=100))
-    start_graph(graph, recorder, real_time_factor=2.0)
+    # command_wait: however long this test process is starved, the motors wait for it
+    start_graph(graph, recorder, real_time_factor=2.0, command_wait=60.0)
+    # answer only once both motors integrated the paused t = 0 (a command stamped 0 reaching a
+    # motor before its first /clock would read as "now"); and that first answer must be
+    # delivered before unpausing: the motors cannot know to wait for it (from then on they do)
+    ros_probe.wait_for(lambda: {tuple(s.name) for s in recorder.joint_states} == {
+        ('left_wheel_joint',), ('right_wheel_joint',)}, STARTUP_TIMEOUT, 'both motors at t = 0')
     discovered.append(True)
+    ros_probe.wait_for(lambda: 0 in sent, STARTUP_TIMEOUT, 'the answer to /clock 0')
+    recorder.delivered()
     recorder.unpause()
     ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 6.0, STARTUP_TIMEOUT,
                        '/odom at 6 s of sim time')

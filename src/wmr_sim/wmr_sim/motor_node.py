@@ -15,7 +15,8 @@ the clock. Commands:
 * a command stamped s that is not in the future is a controller's answer to the tick s: it
   applies from s + clock_period (or from the next step integrated, if that is later), so a
   controller's command always takes effect exactly one tick after the tick it answers;
-* stamp zero means "now": it applies from the next step integrated;
+* stamp zero means "now": it applies from the next step integrated (at t = 0 that is the
+  same as an answer to tick 0, and it counts as one);
 * a command older than the one in force is ignored;
 * ``cmd_timeout`` [s] (sim time): once the command in force is older than that (by its stamp,
   or by its arrival for stamp zero) the setpoint becomes zero, as diff_drive_controller does;
@@ -66,7 +67,7 @@ MOTOR_SPECS: dict[str, ParameterSpec] = {
         '', "which wheel: 'left' or 'right' (empty: from the node name, motor_left/motor_right)",
         read_only=True),
     'command_wait': ParameterSpec(
-        0.5, 'wall time to wait for an expected controller answer before integrating a tick '
+        2.0, 'wall time to wait for an expected controller answer before integrating a tick '
         'without it [s]; 0 disables the lock-step with the controller', 0.0, 60.0),
     'cmd_timeout': ParameterSpec(
         0.5, 'setpoint becomes zero when the command in force is older than this [s, sim time]',
@@ -131,13 +132,14 @@ class MotorNode(Node):
         self.deferred_ns: int | None = None  # /clock time whose tick waits for an answer
         self.deferred_since = 0.0  # [s] monotonic
 
-        # /clock is created before /wheel_cmd: when both are waiting, the tick is integrated
-        # first, so a command answering that tick always lands in the next one.
+        # /wheel_cmd is created before /clock: when both are waiting, the executor takes the
+        # commands first, so a command already delivered is never skipped by the tick.
+        # Depth 100 (not 10): a scripted sequence may arrive as a burst of future commands.
+        self.cmd_sub = self.create_subscription(WheelSpeeds, '/wheel_cmd', self.cmd_callback,
+                                                QoSProfile(depth=100,
+                                                           reliability=ReliabilityPolicy.RELIABLE))
         self.clock_sub = self.create_subscription(Clock, '/clock', self.clock_callback,
                                                   QoSProfile(depth=10))
-        self.cmd_sub = self.create_subscription(WheelSpeeds, '/wheel_cmd', self.cmd_callback,
-                                                QoSProfile(depth=10,
-                                                           reliability=ReliabilityPolicy.RELIABLE))
         self.joint_pub = self.create_publisher(JointState, '/joint_states', QoSProfile(depth=10))
         self.wait_timer = self.create_timer(0.05, self.wait_timer_callback,
                                             clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -189,8 +191,8 @@ class MotorNode(Node):
                                       'dropping the earliest', throttle_duration_sec=5.0)
         heapq.heappush(self.pending, (apply_at, self.sequence, setpoint, age_reference))
         self.sequence += 1
-        if answer:
-            self.note_answer(stamp)
+        if answer or (stamp == 0 and frontier == self.tick_ns):
+            self.note_answer(stamp)  # at t = 0 a zero stamp is the answer to tick 0
         if self.deferred_ns is not None and not self.must_wait(self.deferred_ns):
             self.run_tick(self.deferred_ns)
 

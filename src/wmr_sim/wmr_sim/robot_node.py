@@ -65,7 +65,7 @@ ROBOT_NODE_SPECS: dict[str, ParameterSpec] = {
     'paused': ParameterSpec(
         False, 'hold sim time (e.g. start paused, unpause once every node is discovered)'),
     'motor_wait': ParameterSpec(
-        2.0, 'wall time to wait for both motors before warning and re-sending /clock [s]',
+        5.0, 'wall time to wait for both motors before warning (sim time is held) [s]',
         0.01, 3600.0),
 }
 
