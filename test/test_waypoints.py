@@ -13,7 +13,7 @@ import pytest
 
 from wmr_control.evaluation import run_goal, run_plan
 from wmr_control.gains import THESIS_GAINS
-from wmr_control.laws import UnknownLawError
+from wmr_control.laws import LAW_NAMES, UnknownLawError
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig, WaypointFollower, heading_error, wrap_angle
 
@@ -97,16 +97,32 @@ def test_no_plan_and_empty_plan_command_zero() -> None:
     assert not step.active and (step.command.left, step.command.right) == (0.0, 0.0)
 
 
-def test_corner_governor_turns_in_place_only_when_following_a_path() -> None:
-    config = FollowerConfig(corner_slowdown_heading=0.2, corner_stop_heading=0.8)
+def test_governor_thresholds_differ_between_path_following_and_go_to_goal() -> None:
+    config = FollowerConfig(corner_slowdown_heading=0.2, corner_stop_heading=0.8,
+                            goal_slowdown_heading=1.0, goal_stop_heading=1.5)
+    heading = 0.9  # [rad] between the two modes' thresholds
+    goal = (10.0 * math.cos(heading), 10.0 * math.sin(heading))
     path = WaypointFollower('f3mpi', config)
-    path.set_plan([(0.0, 5.0), (0.0, 10.0)], (0.0, 0.0, 0.0))  # 90 degrees to the left
+    path.set_plan([goal, (goal[0], goal[1] + 5.0)], (0.0, 0.0, 0.0))
     command = path.step((0.0, 0.0, 0.0), 0.01).command
+    assert command.left == pytest.approx(-command.right) and command.right > 0.0  # turn in place
+    alone = WaypointFollower('f3mpi', config)
+    alone.set_goal(goal, (0.0, 0.0, 0.0))  # the thesis's go-to-goal: the law alone
+    law = alone.law.__class__(alone.law.spec, alone.law.config)
+    assert alone.step((0.0, 0.0, 0.0), 0.01).command == law.compute(10.0, heading, 0.01)
+    behind = WaypointFollower('f3mpi', config)
+    behind.set_goal((-1.0, 2.0), (0.0, 0.0, 0.0))  # 2.03 rad to the left: turn first
+    command = behind.step((0.0, 0.0, 0.0), 0.01).command
     assert command.left == pytest.approx(-command.right) and command.right > 0.0
-    goal = WaypointFollower('f3mpi', config)
-    goal.set_goal((0.0, 10.0), (0.0, 0.0, 0.0))  # the thesis's go-to-goal: the law alone
-    command = goal.step((0.0, 0.0, 0.0), 0.01).command
-    assert command.left + command.right > 1.0
+
+
+@pytest.mark.parametrize('goal', [(0.0, 1.0), (0.3, -0.3), (-3.0, 0.2), (2.0, -5.0)])
+def test_goals_beside_and_behind_are_reached_by_every_law(goal) -> None:
+    """Without the go-to-goal governor the pure fuzzy laws orbit a goal inside their
+    turning circle (their wheel speeds are never below the Sw/Vs centroid)."""
+    for law in LAW_NAMES:
+        run = run_goal(law, goal, duration=30.0)
+        assert run.metrics.reached, law
 
 
 def test_law_change_at_run_time_keeps_the_plan() -> None:
@@ -140,6 +156,8 @@ def test_bad_pose_is_rejected() -> None:
 def test_bad_config_is_rejected() -> None:
     with pytest.raises(ValueError, match='corner_stop_heading'):
         FollowerConfig(corner_slowdown_heading=0.9, corner_stop_heading=0.5)
+    with pytest.raises(ValueError, match='goal_stop_heading'):
+        FollowerConfig(goal_slowdown_heading=1.5, goal_stop_heading=1.0)
     with pytest.raises(ValueError, match='goal_tolerance'):
         FollowerConfig(goal_tolerance=-0.1)
 

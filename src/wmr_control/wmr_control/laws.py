@@ -21,8 +21,8 @@ part; the hybrids FP, FPI, FPID (figs. 3.20-3.25, block diagrams missing from th
 text) add the PID terms to the fuzzy output. docs/thesis-notes.md says why.
 
 Anti-windup: the distance channel holds its integral while the wheel limiter is
-saturating (the error is a distance, always >= 0, so integrating could only push
-further into saturation); the heading channel's integral term is bounded by
+saturating or a speed cap is holding the forward speed down (the error is a distance,
+always >= 0, so integrating could only push further into saturation); the heading channel's integral term is bounded by
 +-max_wheel_speed. Neither channel's output is clipped on its own: only the final
 wheel limiter acts, so the ratio of the two channels (the curvature) survives.
 
@@ -152,6 +152,7 @@ class ControlLaw:
         self._heading_pid = (Pid(self.gains, integral_limit=limit,
                                  error_period=2.0 * math.pi) if self.gains else None)
         self._limiter = WheelSpeedLimiter(limit)
+        self._held = False  # the last command was limited: hold the distance integral
 
     def reset(self) -> None:
         """Forget the PID state (integrals, derivative filters)."""
@@ -159,6 +160,7 @@ class ControlLaw:
             if pid is not None:
                 pid.reset()
         self._limiter.saturated = False
+        self._held = False
 
     def target_changed(self) -> None:
         """The goal moved to the next waypoint.
@@ -196,16 +198,19 @@ class ControlLaw:
         if self._fuzzy is not None:
             left, right = self._fuzzy.infer(distance_error, heading_error)
         if self._distance_pid is not None and self._heading_pid is not None:
-            speed = self._distance_pid.update(distance_error, dt,
-                                              hold_integral=self._limiter.saturated)
+            speed = self._distance_pid.update(distance_error, dt, hold_integral=self._held)
             turn = self._heading_pid.update(heading_error, dt)
             left += speed - turn
             right += speed + turn
+        capped = False
         if speed_cap is not None:
             common, differential = 0.5 * (left + right), 0.5 * (right - left)
+            capped = abs(common) > speed_cap
             common = min(max(common, -speed_cap), speed_cap)
             left, right = common - differential, common + differential
-        return self._limiter.limit(left, right)
+        command = self._limiter.limit(left, right)
+        self._held = capped or self._limiter.saturated
+        return command
 
 
 def law_config_for(name: str, target: ThesisTarget, *,

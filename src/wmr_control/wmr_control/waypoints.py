@@ -19,13 +19,19 @@ Switching: an intermediate waypoint is done when the robot is within
 perpendicular to the segment leading to it). The last waypoint is reached when the
 robot is within ``goal_tolerance``; from then on the command is zero.
 
-Two modes:
+A governor caps the forward (common) speed by the heading error, before the wheel
+limiter: ``max_wheel_speed`` while ``|e|`` is below a slowdown threshold, falling
+linearly to 0 (turn in place) at a stop threshold. Two modes:
 
-- go to goal (a plan of one waypoint): the law alone, as in the thesis's experiments;
-- path following (two or more waypoints): a corner governor caps the forward speed by
-  the heading error, to ``max_wheel_speed`` when ``|e| <= corner_slowdown_heading``,
-  falling linearly to 0 (turn in place) at ``corner_stop_heading``. The robot thus
-  turns on the spot at sharp corners and stays close to the polyline.
+- go to goal (a plan of one waypoint): thresholds ``goal_slowdown_heading`` (1 rad, the
+  edge of the thesis's heading universe, beyond which the fuzzy laws saturate anyway)
+  and ``goal_stop_heading`` (1.5 rad). Within 1 rad the law acts alone, as in the thesis's
+  experiments (initial heading errors 0.32 and 0.79 rad); a goal far to the side or
+  behind is turned to first instead of circled (a goal inside the law's turning circle
+  would otherwise be orbited for ever);
+- path following (two or more waypoints): ``corner_slowdown_heading`` (0.2 rad) and
+  ``corner_stop_heading`` (0.8 rad): the robot turns on the spot at sharp corners and
+  stays close to the polyline.
 """
 
 from __future__ import annotations
@@ -66,6 +72,8 @@ class FollowerConfig:
     switching_radius: float = 0.25  # [m] an intermediate waypoint is done inside this radius
     corner_slowdown_heading: float = 0.2  # [rad] path following: full speed up to this |e|
     corner_stop_heading: float = 0.8  # [rad] path following: turn in place beyond this |e|
+    goal_slowdown_heading: float = 1.0  # [rad] go to goal: full speed up to this |e|
+    goal_stop_heading: float = 1.5  # [rad] go to goal: turn in place beyond this |e|
     max_wheel_speed: float = 6.0  # [m/s] fig. 3.14
     heading_universe: float = 1.0  # [rad] fuzzy heading universe +-this
     distance_universe: float = 0.0  # [m] fuzzy distance universe; 0 = the plan's length
@@ -73,17 +81,19 @@ class FollowerConfig:
 
     def __post_init__(self) -> None:
         for name in ('goal_tolerance', 'switching_radius', 'corner_slowdown_heading',
-                     'corner_stop_heading', 'max_wheel_speed', 'heading_universe',
-                     'min_distance_universe'):
+                     'corner_stop_heading', 'goal_slowdown_heading', 'goal_stop_heading',
+                     'max_wheel_speed', 'heading_universe', 'min_distance_universe'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} must be finite and > 0, got {value}')
         if not (math.isfinite(self.distance_universe) and self.distance_universe >= 0.0):
             raise ValueError(f'distance_universe must be finite and >= 0 (0 = automatic), '
                              f'got {self.distance_universe}')
-        if self.corner_stop_heading <= self.corner_slowdown_heading:
-            raise ValueError(f'corner_stop_heading ({self.corner_stop_heading} rad) must exceed '
-                             f'corner_slowdown_heading ({self.corner_slowdown_heading} rad)')
+        for kind in ('corner', 'goal'):
+            slow, stop = (getattr(self, f'{kind}_{which}_heading') for which in ('slowdown', 'stop'))
+            if stop <= slow:
+                raise ValueError(f'{kind}_stop_heading ({stop} rad) must exceed '
+                                 f'{kind}_slowdown_heading ({slow} rad)')
 
 
 @dataclass(frozen=True)
@@ -215,9 +225,12 @@ class WaypointFollower:
         if switched and self.law is not None:
             self.law.target_changed()
 
-    def _corner_speed_cap(self, error: float) -> float:
+    def _speed_cap(self, error: float) -> float:
         config = self.config
-        slow, stop = config.corner_slowdown_heading, config.corner_stop_heading
+        if self.path_following:
+            slow, stop = config.corner_slowdown_heading, config.corner_stop_heading
+        else:
+            slow, stop = config.goal_slowdown_heading, config.goal_stop_heading
         fraction = min(max((stop - abs(error)) / (stop - slow), 0.0), 1.0)
         return config.max_wheel_speed * fraction
 
@@ -239,7 +252,9 @@ class WaypointFollower:
             self.goal_reached = True
         if self.goal_reached or self.law is None:
             return FollowerStep(STOP, distance, error, self.index, count, True, True)
-        cap = self._corner_speed_cap(error) if self.path_following else None
+        cap = self._speed_cap(error)
+        if cap >= self.config.max_wheel_speed:
+            cap = None  # the law alone (the limiter caps at max_wheel_speed anyway)
         command = self.law.compute(distance, error, dt, speed_cap=cap)
         return FollowerStep(command, distance, error, self.index, count, False, True)
 
