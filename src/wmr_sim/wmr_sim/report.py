@@ -1,0 +1,407 @@
+"""Turn a mission bag into ``summary.json`` and plots: what a run achieved, in numbers.
+
+``write_report(bag_path, out_dir)`` reads a bag with :mod:`wmr_sim.bag` (no rclpy), extracts the
+mission's time series and computes:
+
+* ``reach_time`` [s, sim time]: from the first ``/controller/state`` with ``waypoint_count > 0``
+  (if the controller never reports waypoints: the first ``/goal_pose``) to the first
+  ``/controller/state`` with ``goal_reached``; null if the goal was never reached;
+* ``distance_travelled`` [m]: length of the ``/odom`` position polyline;
+* ``plan_length`` [m]: length of the last ``/plan`` polyline;
+* ``min_clearance`` [m]: minimum over ``/odom`` positions of the Euclidean distance to the
+  nearest occupied cell (occupancy >= 50) of the last ``/map``, each cell a square of side
+  ``resolution``; 0 inside a cell; null without a map;
+* ``tracking_error`` [m]: cross-track error, the distance from each ``/odom`` position to the
+  last ``/plan`` polyline (``/waypoints`` if there is no plan): mean, max, rms;
+* the controller's own ``distance_error`` [m] and ``heading_error`` [rad] statistics;
+* ``recovered``: what was read from a truncated bag (recorder killed), null for a complete one.
+
+Times: the header stamp of each message (sim time); messages stamped 0 use their log time,
+mapped to sim time through the recorded ``/clock`` when there is one. Plots are relative to
+the first sim time in the bag.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .bag import BagError, BagMessage, BagReader
+
+__all__ = [
+    'OCCUPIED_THRESHOLD',
+    'ReportError',
+    'MissionData',
+    'OccupancyMap',
+    'read_mission',
+    'polyline_length',
+    'point_polyline_distances',
+    'clearances',
+    'error_statistics',
+    'yaw_from_quaternion',
+    'summarize',
+    'write_report',
+]
+
+OCCUPIED_THRESHOLD = 50  # occupancy [0..100] at and above which a map cell is an obstacle
+
+EXPECTED_TYPES = {
+    '/odom': 'nav_msgs/msg/Odometry',
+    '/plan': 'nav_msgs/msg/Path',
+    '/waypoints': 'nav_msgs/msg/Path',
+    '/map': 'nav_msgs/msg/OccupancyGrid',
+    '/planner/pheromone': 'nav_msgs/msg/OccupancyGrid',
+    '/controller/state': 'wmr_msgs/msg/ControllerState',
+    '/wheel_cmd': 'wmr_msgs/msg/WheelSpeeds',
+    '/wheel_speeds': 'wmr_msgs/msg/WheelSpeeds',
+    '/goal_pose': 'geometry_msgs/msg/PoseStamped',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+}
+
+
+class ReportError(BagError):
+    """The bag cannot be turned into a report (beyond unreadable: e.g. a directory problem)."""
+
+
+@dataclass
+class OccupancyMap:
+    """An occupancy grid: ``data[row, col]`` in [-1, 100], cell (0, 0) at ``origin``."""
+
+    data: np.ndarray  # (height, width) int
+    resolution: float  # [m] cell side
+    origin_x: float  # [m] map frame position of the grid's corner
+    origin_y: float  # [m]
+    origin_yaw: float = 0.0  # [rad]
+
+    @property
+    def width(self) -> int:
+        return int(self.data.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.data.shape[0])
+
+    def extent(self) -> tuple[float, float, float, float]:
+        """(left, right, bottom, top) [m] for imshow, ignoring any rotation of the origin."""
+        return (self.origin_x, self.origin_x + self.width * self.resolution,
+                self.origin_y, self.origin_y + self.height * self.resolution)
+
+
+@dataclass
+class MissionData:
+    """The time series of one run, times in sim seconds (absolute; see ``t0``)."""
+
+    bag: str
+    t0: float = 0.0  # [s] first sim time in the bag, the origin of the plots
+    odom_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    odom_xy: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m]
+    odom_yaw: np.ndarray = field(default_factory=lambda: np.empty(0))  # [rad]
+    plan: np.ndarray | None = None  # (n, 2) [m] last /plan
+    waypoints: np.ndarray | None = None  # (n, 2) [m] last /waypoints
+    goal: tuple[float, float] | None = None  # [m]
+    goal_t: float | None = None  # [s] first /goal_pose
+    occupancy: OccupancyMap | None = None
+    pheromone: OccupancyMap | None = None
+    state_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    distance_error: np.ndarray = field(default_factory=lambda: np.empty(0))  # [m]
+    heading_error: np.ndarray = field(default_factory=lambda: np.empty(0))  # [rad]
+    waypoint_count: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=int))
+    goal_reached: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
+    law: str | None = None
+    command_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    command: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m/s] left, right
+    speed_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    speed: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m/s] left, right
+    message_counts: dict[str, int] = field(default_factory=dict)
+    recovered: list[dict[str, Any]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+# --- geometry -------------------------------------------------------------------------------------
+
+def yaw_from_quaternion(x: Any, y: Any, z: Any, w: Any) -> Any:
+    """Heading [rad] (rotation about z) of a unit quaternion, in (-pi, pi]."""
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def polyline_length(points: np.ndarray) -> float:
+    """Sum of the segment lengths [m] of an (n, 2) polyline (0 for fewer than 2 points)."""
+    points = np.asarray(points, dtype=float)
+    if len(points) < 2:
+        return 0.0
+    return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+
+
+def point_polyline_distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance [m] from each of (n, 2) ``points`` to the nearest point of ``polyline``."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    polyline = np.asarray(polyline, dtype=float).reshape(-1, 2)
+    if len(polyline) == 1:
+        return np.hypot(*(points - polyline[0]).T)
+    start, end = polyline[:-1], polyline[1:]
+    segment = end - start  # (s, 2)
+    length_sq = np.maximum(np.sum(segment ** 2, axis=1), 1e-300)
+    result = np.empty(len(points))
+    for begin in range(0, len(points), 512):  # bounded memory: 512 x segments at a time
+        block = points[begin:begin + 512, None, :]  # (b, 1, 2)
+        along = np.clip(np.sum((block - start) * segment, axis=2) / length_sq, 0.0, 1.0)
+        nearest = start + along[..., None] * segment
+        result[begin:begin + 512] = np.min(np.hypot(*(block - nearest).transpose(2, 0, 1)),
+                                           axis=1)
+    return result
+
+
+def clearances(points: np.ndarray, grid: OccupancyMap,
+               threshold: int = OCCUPIED_THRESHOLD) -> np.ndarray | None:
+    """Distance [m] from each point to the nearest occupied cell (a square; 0 inside one).
+
+    Returns None when the map has no occupied cell.
+    """
+    rows, cols = np.nonzero(grid.data >= threshold)
+    if len(rows) == 0:
+        return None
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    # points in the grid frame (cell (0, 0) spans [0, resolution] x [0, resolution])
+    cos_yaw, sin_yaw = math.cos(grid.origin_yaw), math.sin(grid.origin_yaw)
+    dx, dy = points[:, 0] - grid.origin_x, points[:, 1] - grid.origin_y
+    local = np.column_stack((cos_yaw * dx + sin_yaw * dy, -sin_yaw * dx + cos_yaw * dy))
+    half = grid.resolution / 2.0
+    centers = np.column_stack(((cols + 0.5) * grid.resolution, (rows + 0.5) * grid.resolution))
+    result = np.empty(len(points))
+    for begin in range(0, len(points), 256):
+        offset = np.abs(local[begin:begin + 256, None, :] - centers[None, :, :]) - half
+        outside = np.maximum(offset, 0.0)
+        result[begin:begin + 256] = np.min(np.hypot(outside[..., 0], outside[..., 1]), axis=1)
+    return result
+
+
+def error_statistics(values: np.ndarray) -> dict[str, float] | None:
+    """mean, max, rms and final of ``|values|`` (None for no values)."""
+    values = np.abs(np.asarray(values, dtype=float))
+    if values.size == 0:
+        return None
+    return {'mean': float(np.mean(values)), 'max': float(np.max(values)),
+            'rms': float(np.sqrt(np.mean(values ** 2))), 'final': float(values[-1])}
+
+
+# --- reading the bag ------------------------------------------------------------------------------
+
+def _stamp(message: Any) -> float:
+    stamp = message.header.stamp
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class _SimClock:
+    """Maps log times to sim time through the recorded /clock (identity without one)."""
+
+    def __init__(self, log_times: list[int], clock_values: list[float]) -> None:
+        self.log = np.asarray(log_times, dtype=float) * 1e-9
+        self.sim = np.asarray(clock_values, dtype=float)
+
+    def __call__(self, log_time: int) -> float:
+        if len(self.log) < 1:
+            return log_time * 1e-9
+        return float(np.interp(log_time * 1e-9, self.log, self.sim))
+
+
+def _grid(message: Any) -> OccupancyMap:
+    info = message.info
+    data = np.asarray(message.data, dtype=np.int16)
+    if data.size != info.width * info.height:
+        raise ReportError(f'occupancy grid of {info.width} x {info.height} cells has '
+                          f'{data.size} values')
+    orientation = info.origin.orientation
+    return OccupancyMap(data.reshape(info.height, info.width), float(info.resolution),
+                        float(info.origin.position.x), float(info.origin.position.y),
+                        float(yaw_from_quaternion(orientation.x, orientation.y,
+                                                  orientation.z, orientation.w)))
+
+
+def _path_points(message: Any) -> np.ndarray:
+    return np.array([[p.pose.position.x, p.pose.position.y] for p in message.poses],
+                    dtype=float).reshape(-1, 2)
+
+
+def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
+    """Read the mission topics of a bag into :class:`MissionData`.
+
+    Raises:
+        BagError: the bag is missing, not a bag, or corrupt (the message names the file).
+    """
+    reader = BagReader(bag_path)
+    data = MissionData(str(bag_path))
+    data.message_counts = {name: t.message_count for name, t in reader.topics.items()}
+    data.recovered = [r.to_dict() for r in reader.recovered]
+    usable = {}
+    for topic, expected in EXPECTED_TYPES.items():
+        summary = reader.topics.get(topic)
+        if summary is None:
+            continue
+        if summary.type != expected:
+            data.warnings.append(f'{topic} has type {summary.type}, expected {expected}; ignored')
+            continue
+        usable[topic] = summary
+
+    def decoded(topic: str):
+        if topic not in usable:
+            return
+        for message in reader.messages([topic]):
+            try:
+                yield message, reader.decode(message)
+            except BagError as error:
+                data.warnings.append(str(error))
+
+    clock_log, clock_sim = [], []
+    for message, clock in decoded('/clock'):
+        clock_log.append(message.log_time)
+        clock_sim.append(clock.clock.sec + clock.clock.nanosec * 1e-9)
+    sim_clock = _SimClock(clock_log, clock_sim)
+
+    def when(message: BagMessage, value: Any) -> float:
+        stamp = _stamp(value)
+        return stamp if stamp > 0.0 else sim_clock(message.log_time)
+
+    odom = [(when(m, v), v.pose.pose) for m, v in decoded('/odom')]
+    if odom:
+        data.odom_t = np.array([t for t, _ in odom])
+        data.odom_xy = np.array([[p.position.x, p.position.y] for _, p in odom])
+        data.odom_yaw = np.array([float(yaw_from_quaternion(
+            p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))
+            for _, p in odom])
+    for topic, attribute in (('/plan', 'plan'), ('/waypoints', 'waypoints')):
+        paths = [_path_points(v) for _m, v in decoded(topic)]
+        if paths:
+            setattr(data, attribute, paths[-1])
+    for topic, attribute in (('/map', 'occupancy'), ('/planner/pheromone', 'pheromone')):
+        grids = []
+        for _m, value in decoded(topic):
+            try:
+                grids.append(_grid(value))
+            except ReportError as error:
+                data.warnings.append(f'{topic}: {error}')
+        if grids:
+            setattr(data, attribute, grids[-1])
+    goals = [(when(m, v), v.pose.position) for m, v in decoded('/goal_pose')]
+    if goals:
+        data.goal_t = goals[0][0]
+        data.goal = (float(goals[-1][1].x), float(goals[-1][1].y))
+    states = [(when(m, v), v) for m, v in decoded('/controller/state')]
+    if states:
+        data.state_t = np.array([t for t, _ in states])
+        data.distance_error = np.array([s.distance_error for _, s in states])
+        data.heading_error = np.array([s.heading_error for _, s in states])
+        data.waypoint_count = np.array([s.waypoint_count for _, s in states], dtype=int)
+        data.goal_reached = np.array([s.goal_reached for _, s in states], dtype=bool)
+        data.law = states[-1][1].law or None
+    for topic, t_attribute, v_attribute in (('/wheel_cmd', 'command_t', 'command'),
+                                            ('/wheel_speeds', 'speed_t', 'speed')):
+        series = [(when(m, v), v.left, v.right) for m, v in decoded(topic)]
+        if series:
+            setattr(data, t_attribute, np.array([s[0] for s in series]))
+            setattr(data, v_attribute, np.array([[s[1], s[2]] for s in series]))
+    if data.goal is None:
+        final_path = data.waypoints if data.waypoints is not None else data.plan
+        if final_path is not None and len(final_path):
+            data.goal = (float(final_path[-1, 0]), float(final_path[-1, 1]))
+    starts = [series[0] for series in (data.odom_t, data.state_t, data.command_t, data.speed_t)
+              if len(series)]
+    if clock_sim:
+        starts.append(clock_sim[0])
+    data.t0 = min(starts) if starts else 0.0
+    return data
+
+
+# --- the summary ----------------------------------------------------------------------------------
+
+def _reach_time(data: MissionData) -> float | None:
+    if len(data.state_t) == 0:
+        return None
+    active = np.nonzero(data.waypoint_count > 0)[0]
+    if len(active):
+        start = float(data.state_t[active[0]])
+    elif data.goal_t is not None:
+        start = data.goal_t
+    else:
+        return None
+    reached = np.nonzero(data.goal_reached & (data.state_t >= start))[0]
+    if len(reached) == 0:
+        return None
+    return float(data.state_t[reached[0]] - start)
+
+
+def summarize(data: MissionData) -> dict[str, Any]:
+    """The summary.json content of a mission (see the module docstring for definitions)."""
+    reference = data.plan if data.plan is not None and len(data.plan) else data.waypoints
+    tracking = None
+    if reference is not None and len(reference) and len(data.odom_xy):
+        cross_track = point_polyline_distances(data.odom_xy, reference)
+        stats = error_statistics(cross_track)
+        tracking = {k: stats[k] for k in ('mean', 'max', 'rms')} if stats else None
+    min_clearance = None
+    if data.occupancy is not None and len(data.odom_xy):
+        distances = clearances(data.odom_xy, data.occupancy)
+        min_clearance = float(np.min(distances)) if distances is not None else None
+    final_pose = None
+    if len(data.odom_xy):
+        final_pose = {'x': float(data.odom_xy[-1, 0]), 'y': float(data.odom_xy[-1, 1]),
+                      'yaw': float(data.odom_yaw[-1])}
+    final_distance = None
+    if final_pose is not None and data.goal is not None:
+        final_distance = math.hypot(final_pose['x'] - data.goal[0],
+                                    final_pose['y'] - data.goal[1])
+    ends = [series[-1] for series in (data.odom_t, data.state_t, data.command_t, data.speed_t)
+            if len(series)]
+    return {
+        'bag': data.bag,
+        'recovered': data.recovered or None,
+        'duration': (max(ends) - data.t0) if ends else 0.0,
+        'law': data.law,
+        'reach_time': _reach_time(data),
+        'goal_reached': bool(data.goal_reached.any()) if len(data.goal_reached) else False,
+        'goal': {'x': data.goal[0], 'y': data.goal[1]} if data.goal is not None else None,
+        'final_pose': final_pose,
+        'final_distance_to_goal': final_distance,
+        'distance_travelled': polyline_length(data.odom_xy) if len(data.odom_xy) else None,
+        'plan_length': polyline_length(data.plan) if data.plan is not None else None,
+        'plan_poses': int(len(data.plan)) if data.plan is not None else 0,
+        'waypoints': int(len(data.waypoints)) if data.waypoints is not None else 0,
+        'min_clearance': min_clearance,
+        'tracking_error': tracking,
+        'distance_error': error_statistics(data.distance_error),
+        'heading_error': error_statistics(data.heading_error),
+        'message_counts': data.message_counts,
+        'warnings': data.warnings,
+    }
+
+
+def write_report(bag_path: str | os.PathLike[str],
+                 out_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """Write ``summary.json`` and the PNG plots of a bag into ``out_dir``; return the summary.
+
+    ``out_dir`` defaults to ``<bag>/../report`` (next to the bag directory of a run).
+
+    Raises:
+        BagError: the bag is missing, not a bag, or corrupt; or ``out_dir`` cannot be written.
+    """
+    from .report_plots import write_plots
+
+    bag_path = Path(bag_path)
+    data = read_mission(bag_path)
+    out = Path(out_dir) if out_dir is not None else bag_path.resolve().parent / 'report'
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ReportError(f'cannot create the report directory {out}: {error}') from error
+    summary = summarize(data)
+    summary['plots'] = [p.name for p in write_plots(data, out)]
+    try:
+        (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
+    except OSError as error:
+        raise ReportError(f'cannot write {out / "summary.json"}: {error}') from error
+    return summary

@@ -1,0 +1,180 @@
+"""The report's figures, drawn headless (matplotlib's Agg canvas, no pyplot, no display).
+
+One function per figure, each taking :class:`wmr_sim.report.MissionData` and returning a
+``Figure`` with a title, axis labels with units and a legend; :func:`write_plots` saves them as
+PNG. Times on the x axes are sim seconds since the first message of the run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from .report import OCCUPIED_THRESHOLD, MissionData
+
+__all__ = [
+    'trajectory_figure',
+    'heading_figure',
+    'wheel_speeds_figure',
+    'errors_figure',
+    'pheromone_figure',
+    'write_plots',
+]
+
+_SIZE = (7.0, 4.8)  # [in]
+_DPI = 90
+
+
+def _no_data(axes, text: str) -> None:
+    axes.text(0.5, 0.5, text, ha='center', va='center', transform=axes.transAxes, color='gray')
+
+
+def _draw_paths(axes, data: MissionData) -> None:
+    if data.plan is not None and len(data.plan):
+        axes.plot(data.plan[:, 0], data.plan[:, 1], '--', color='tab:orange', lw=1.5,
+                  label='plan (/plan)')
+    if data.waypoints is not None and len(data.waypoints):
+        axes.plot(data.waypoints[:, 0], data.waypoints[:, 1], 'o', color='tab:green', ms=5,
+                  mfc='none', label='waypoints')
+
+
+def trajectory_figure(data: MissionData) -> Figure:
+    """x-y trajectory from /odom over the occupancy map, with the plan and the waypoints."""
+    figure = Figure(figsize=_SIZE, dpi=_DPI)
+    axes = figure.add_subplot()
+    if data.occupancy is not None:
+        occupied = np.where(data.occupancy.data >= OCCUPIED_THRESHOLD, 1.0, 0.0)
+        occupied[data.occupancy.data < 0] = 0.35
+        axes.imshow(occupied, origin='lower', extent=data.occupancy.extent(), cmap='Greys',
+                    vmin=0.0, vmax=1.0, interpolation='nearest')
+        left, right, bottom, top = data.occupancy.extent()
+        axes.add_patch(Rectangle((left, bottom), right - left, top - bottom, fill=False,
+                                 edgecolor='gray', lw=0.8))
+        axes.plot([], [], 's', color='black', label='obstacle (/map)')
+    _draw_paths(axes, data)
+    if len(data.odom_xy):
+        axes.plot(data.odom_xy[:, 0], data.odom_xy[:, 1], '-', color='tab:blue', lw=1.8,
+                  label='robot (/odom)')
+        axes.plot(*data.odom_xy[0], '^', color='tab:blue', ms=8, label='start')
+    if data.goal is not None:
+        axes.plot(*data.goal, '*', color='tab:red', ms=12, label='goal')
+    if not len(data.odom_xy) and data.occupancy is None:
+        _no_data(axes, 'no /odom and no /map in this bag')
+    axes.set_aspect('equal', adjustable='datalim')
+    axes.set_title('Trajectory over the map')
+    axes.set_xlabel('x [m]')
+    axes.set_ylabel('y [m]')
+    axes.grid(True, alpha=0.3)
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(loc='best', fontsize='small')
+    return figure
+
+
+def heading_figure(data: MissionData) -> Figure:
+    """Robot heading (yaw from /odom) against sim time."""
+    figure = Figure(figsize=_SIZE, dpi=_DPI)
+    axes = figure.add_subplot()
+    if len(data.odom_t):
+        axes.plot(data.odom_t - data.t0, np.degrees(data.odom_yaw), color='tab:blue',
+                  label='heading (/odom)')
+        axes.legend(loc='best', fontsize='small')
+    else:
+        _no_data(axes, 'no /odom in this bag')
+    axes.set_title('Heading')
+    axes.set_xlabel('time [s]')
+    axes.set_ylabel('heading [deg]')
+    axes.grid(True, alpha=0.3)
+    return figure
+
+
+def wheel_speeds_figure(data: MissionData) -> Figure:
+    """Commanded (/wheel_cmd) and measured (/wheel_speeds) wheel rim speeds against time."""
+    figure = Figure(figsize=_SIZE, dpi=_DPI)
+    axes = figure.add_subplot()
+    colors = ('tab:blue', 'tab:red')
+    for index, side in enumerate(('left', 'right')):
+        if len(data.command_t):
+            axes.step(data.command_t - data.t0, data.command[:, index], where='post',
+                      color=colors[index], lw=1.0, ls='--', label=f'{side} command')
+        if len(data.speed_t):
+            axes.plot(data.speed_t - data.t0, data.speed[:, index], color=colors[index],
+                      lw=1.6, label=f'{side} actual')
+    if len(data.command_t) or len(data.speed_t):
+        axes.legend(loc='best', fontsize='small')
+    else:
+        _no_data(axes, 'no /wheel_cmd or /wheel_speeds in this bag')
+    axes.set_title('Wheel speeds: commands and actual')
+    axes.set_xlabel('time [s]')
+    axes.set_ylabel('wheel rim speed [m/s]')
+    axes.grid(True, alpha=0.3)
+    return figure
+
+
+def errors_figure(data: MissionData) -> Figure:
+    """The controller's distance and heading errors (/controller/state) against time."""
+    figure = Figure(figsize=_SIZE, dpi=_DPI)
+    distance_axes, heading_axes = figure.subplots(2, 1, sharex=True)
+    if len(data.state_t):
+        time = data.state_t - data.t0
+        distance_axes.plot(time, data.distance_error, color='tab:blue', label='distance error')
+        heading_axes.plot(time, data.heading_error, color='tab:red', label='heading error')
+        reached = np.nonzero(data.goal_reached)[0]
+        if len(reached):
+            for axes in (distance_axes, heading_axes):
+                axes.axvline(time[reached[0]], color='gray', ls=':', label='goal reached')
+        distance_axes.legend(loc='best', fontsize='small')
+        heading_axes.legend(loc='best', fontsize='small')
+    else:
+        _no_data(distance_axes, 'no /controller/state in this bag')
+    distance_axes.set_title('Controller errors')
+    distance_axes.set_ylabel('distance [m]')
+    heading_axes.set_ylabel('heading [rad]')
+    heading_axes.set_xlabel('time [s]')
+    for axes in (distance_axes, heading_axes):
+        axes.grid(True, alpha=0.3)
+    return figure
+
+
+def pheromone_figure(data: MissionData) -> Figure:
+    """The planner's pheromone map (/planner/pheromone, 0-100) with the plan."""
+    figure = Figure(figsize=_SIZE, dpi=_DPI)
+    axes = figure.add_subplot()
+    grid = data.pheromone
+    if grid is None:
+        raise ValueError('the bag has no /planner/pheromone')
+    image = axes.imshow(np.where(grid.data < 0, np.nan, grid.data), origin='lower',
+                        extent=grid.extent(), cmap='viridis', vmin=0, vmax=100,
+                        interpolation='nearest')
+    figure.colorbar(image, ax=axes, label='pheromone (scaled 0-100)')
+    _draw_paths(axes, data)
+    axes.set_aspect('equal', adjustable='datalim')
+    axes.set_title('Pheromone map')
+    axes.set_xlabel('x [m]')
+    axes.set_ylabel('y [m]')
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(loc='best', fontsize='small')
+    return figure
+
+
+def write_plots(data: MissionData, out_dir: Path) -> list[Path]:
+    """Save every figure as ``<out_dir>/<name>.png``; the pheromone map only when recorded."""
+    figures: list[tuple[str, Callable[[MissionData], Figure]]] = [
+        ('trajectory', trajectory_figure),
+        ('heading', heading_figure),
+        ('wheel_speeds', wheel_speeds_figure),
+        ('errors', errors_figure),
+    ]
+    if data.pheromone is not None:
+        figures.append(('pheromone', pheromone_figure))
+    paths = []
+    for name, draw in figures:
+        figure = draw(data)
+        figure.tight_layout()
+        path = out_dir / f'{name}.png'
+        figure.savefig(path)
+        paths.append(path)
+    return paths

@@ -1,0 +1,298 @@
+"""wmr_sim.report and scripts/report.py: summary.json of a mission, checked by hand.
+
+The synthetic mission is built so every number has a closed form: the robot drives
+(1, 1.1) -> (7.9, 1.1) -> (7.9, 8) while the plan is (1, 1) -> (8, 1) -> (8, 8), beside a
+2 m x 2 m obstacle at x, y in [4, 6].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from conftest import REPO_ROOT
+from wmr_msgs.msg import ControllerState, WheelSpeeds
+from wmr_sim.bag import BagError, BagWriter, QosProfile
+from wmr_sim.report import (
+    OccupancyMap,
+    clearances,
+    error_statistics,
+    point_polyline_distances,
+    polyline_length,
+    read_mission,
+    summarize,
+    write_report,
+    yaw_from_quaternion,
+)
+
+EPOCH = 1_700_000_000_000_000_000  # [ns] log clock at sim time 0
+PLAN = [(1.0, 1.0), (8.0, 1.0), (8.0, 8.0)]  # [m], length 14
+DEPART, ARRIVE = 1.0, 15.5  # [s] sim time: plan received, goal reached
+CORNER = DEPART + 6.9 / (13.8 / (ARRIVE - DEPART))  # [s] at (7.9, 1.1)
+LATCHED = [QosProfile(history='keep_last', depth=1, durability='transient_local')]
+
+
+def robot_pose(t: float) -> tuple[float, float, float]:
+    """x [m], y [m], yaw [rad] at sim time t: 13.8 m at constant speed from DEPART to ARRIVE."""
+    s = min(max(t - DEPART, 0.0), ARRIVE - DEPART) * 13.8 / (ARRIVE - DEPART)
+    if s <= 6.9:
+        return 1.0 + s, 1.1, 0.0
+    return 7.9, 1.1 + (s - 6.9), math.pi / 2
+
+
+def stamp(message, t: float, stamped: bool) -> None:
+    if stamped:
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(round(t * 1e9), 10**9)
+
+
+def grid(values: np.ndarray, frame: str = 'map') -> OccupancyGrid:
+    message = OccupancyGrid()
+    message.header.frame_id = frame
+    message.info.resolution = 0.5
+    message.info.height, message.info.width = values.shape
+    message.info.origin.orientation.w = 1.0
+    message.data = [int(v) for v in values.ravel()]
+    return message
+
+
+def path(points, frame: str = 'map') -> Path:
+    message = Path()
+    message.header.frame_id = frame
+    for x, y in points:
+        pose = PoseStamped()
+        pose.header.frame_id = frame
+        pose.pose.position.x, pose.pose.position.y = x, y
+        pose.pose.orientation.w = 1.0
+        message.poses.append(pose)
+    return message
+
+
+def write_synthetic_mission(directory, *, stamped: bool = True, time_scale: float = 1.0,
+                            pheromone: bool = True):
+    """A 16 s mission bag; log time = EPOCH + sim time * time_scale; unstamped: stamps 0."""
+    writer = BagWriter(directory)
+    topics = {'/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometry',
+              '/controller/state': 'wmr_msgs/msg/ControllerState',
+              '/wheel_cmd': 'wmr_msgs/msg/WheelSpeeds', '/wheel_speeds': 'wmr_msgs/msg/WheelSpeeds',
+              '/goal_pose': 'geometry_msgs/msg/PoseStamped', '/map': 'nav_msgs/msg/OccupancyGrid',
+              '/plan': 'nav_msgs/msg/Path', '/waypoints': 'nav_msgs/msg/Path'}
+    if pheromone:
+        topics['/planner/pheromone'] = 'nav_msgs/msg/OccupancyGrid'
+    for topic, type_name in topics.items():
+        latched = topic in ('/map', '/plan', '/waypoints', '/planner/pheromone')
+        writer.add_topic(topic, type_name, offered_qos_profiles=LATCHED if latched else [])
+
+    def write(topic: str, message, t: float) -> None:
+        writer.write(topic, serialize_message(message), EPOCH + round(t * time_scale * 1e9))
+
+    occupancy = np.zeros((20, 20), dtype=int)
+    occupancy[8:12, 8:12] = 100  # x, y in [4, 6]
+    occupancy[0, 0] = -1  # unknown is not an obstacle
+    write('/map', grid(occupancy), 0.0)
+    write('/plan', path(PLAN), 0.9)
+    write('/waypoints', path(PLAN), 0.9)
+    if pheromone:
+        write('/planner/pheromone', grid(np.arange(400).reshape(20, 20) % 101), 0.9)
+    goal = PoseStamped()
+    goal.header.frame_id = 'map'
+    goal.pose.position.x, goal.pose.position.y = PLAN[-1]
+    stamp(goal, 0.5, stamped)
+    write('/goal_pose', goal, 0.5)
+    for k in range(1601):  # 100 Hz: /clock and /odom; the corner time is on the grid
+        t = k / 100
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = divmod(k * 10_000_000, 10**9)
+        write('/clock', clock, t)
+        x, y, yaw = robot_pose(t)
+        odometry = Odometry(child_frame_id='base_link')
+        odometry.header.frame_id = 'odom'
+        stamp(odometry, t, stamped)
+        odometry.pose.pose.position.x, odometry.pose.pose.position.y = x, y
+        odometry.pose.pose.orientation.z = math.sin(yaw / 2)
+        odometry.pose.pose.orientation.w = math.cos(yaw / 2)
+        write('/odom', odometry, t)
+        if k % 5 == 0:  # 20 Hz: controller
+            active = t >= DEPART
+            state = ControllerState(law='f3mpi', waypoint_count=3 if active else 0,
+                                    waypoint_index=2 if t >= CORNER else 1,
+                                    goal_reached=t >= ARRIVE)
+            state.distance_error = math.hypot(8.0 - x, 8.0 - y) if active else 0.0
+            state.heading_error = 0.2 * math.sin(t)
+            stamp(state, t, stamped)
+            write('/controller/state', state, t)
+            command = WheelSpeeds(left=0.9, right=1.0)
+            stamp(command, t, stamped)
+            write('/wheel_cmd', command, t)
+            actual = WheelSpeeds(left=0.85, right=0.95)
+            stamp(actual, t, stamped)
+            write('/wheel_speeds', actual, t)
+    writer.close()
+    return directory
+
+
+@pytest.fixture(scope='module')
+def mission(tmp_path_factory):
+    return write_synthetic_mission(tmp_path_factory.mktemp('mission') / 'bag')
+
+
+# --- geometry, against closed forms -------------------------------------------------------------
+
+def test_polyline_length():
+    assert polyline_length(np.array([[0, 0], [3, 4], [3, 10]])) == pytest.approx(11.0)
+    assert polyline_length(np.array([[1, 1]])) == 0.0
+
+
+def test_point_polyline_distances():
+    polyline = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]])
+    points = np.array([[2.0, 1.0], [-3.0, -4.0], [5.0, 2.0], [4.0, 0.0], [3.0, 3.0]])
+    assert point_polyline_distances(points, polyline) == pytest.approx([1, 5, 1, 0, 1])
+    assert point_polyline_distances(points[:1], polyline[:1]) == pytest.approx([math.sqrt(5)])
+
+
+def test_clearance_to_square_cells():
+    data = np.zeros((4, 4), dtype=int)
+    data[1, 2] = 100  # row 1, column 2: x in [0, 0.5], y in [2.5, 3] with origin (-1, 2)
+    occupancy = OccupancyMap(data, 0.5, -1.0, 2.0)
+    points = np.array([[1.0, 2.75], [0.25, 2.75], [1.0, 3.5], [0.25, 2.0]])
+    assert clearances(points, occupancy) == pytest.approx([0.5, 0.0, math.hypot(0.5, 0.5),
+                                                           0.5])
+    assert clearances(points, OccupancyMap(np.zeros((2, 2)), 0.5, 0, 0)) is None
+
+
+def test_clearance_with_a_rotated_map_origin():
+    data = np.zeros((2, 2), dtype=int)
+    data[0, 1] = 100  # grid x in [1, 2], y in [0, 1]; the grid is turned +90 degrees at (0, 0)
+    occupancy = OccupancyMap(data, 1.0, 0.0, 0.0, math.pi / 2)
+    # map point (-0.5, 1.5) is grid point (1.5, 0.5): inside; map (0, 4) is grid (4, 0): 2 m
+    assert clearances(np.array([[-0.5, 1.5], [0.0, 4.0]]), occupancy) == pytest.approx([0, 2])
+
+
+def test_yaw_and_statistics():
+    for yaw in (-3.0, -1.0, 0.0, 0.5, 3.1):
+        assert yaw_from_quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)) == \
+            pytest.approx(yaw)
+    assert error_statistics(np.array([3.0, -4.0])) == pytest.approx(
+        {'mean': 3.5, 'max': 4.0, 'rms': math.sqrt(12.5), 'final': 4.0})
+    assert error_statistics(np.array([])) is None
+
+
+# --- the summary of the synthetic mission -------------------------------------------------------
+
+def check_mission_summary(summary: dict) -> None:
+    assert summary['reach_time'] == pytest.approx(ARRIVE - DEPART, abs=1e-9)
+    assert summary['goal_reached'] is True
+    assert summary['distance_travelled'] == pytest.approx(13.8, abs=1e-9)
+    assert summary['plan_length'] == pytest.approx(14.0)
+    assert summary['min_clearance'] == pytest.approx(7.9 - 6.0)
+    assert summary['tracking_error'] == pytest.approx({'mean': 0.1, 'max': 0.1, 'rms': 0.1})
+    assert summary['goal'] == {'x': 8.0, 'y': 8.0}
+    assert summary['final_pose']['x'] == pytest.approx(7.9)
+    assert summary['final_pose']['yaw'] == pytest.approx(math.pi / 2)
+    assert summary['final_distance_to_goal'] == pytest.approx(0.1)
+    assert summary['law'] == 'f3mpi'
+    assert summary['duration'] == pytest.approx(16.0)
+    assert summary['heading_error']['max'] == pytest.approx(0.2, abs=1e-3)
+    assert summary['recovered'] is None
+
+
+def test_summary_of_a_mission_matches_the_closed_forms(mission):
+    summary = summarize(read_mission(mission))
+    check_mission_summary(summary)
+    assert summary['message_counts']['/odom'] == 1601
+
+
+def test_unstamped_messages_use_the_recorded_clock(tmp_path):
+    # stamps 0 and a log clock running at half the sim rate: times come from /clock
+    bag = write_synthetic_mission(tmp_path / 'bag', stamped=False, time_scale=2.0)
+    check_mission_summary(summarize(read_mission(bag)))
+
+
+def test_write_report_writes_summary_json_and_five_plots(mission, tmp_path):
+    summary = write_report(mission, tmp_path / 'report')
+    written = json.loads((tmp_path / 'report' / 'summary.json').read_text())
+    assert written == json.loads(json.dumps(summary))
+    check_mission_summary(written)
+    assert written['plots'] == ['trajectory.png', 'heading.png', 'wheel_speeds.png',
+                                'errors.png', 'pheromone.png']
+    for name in written['plots']:
+        data = (tmp_path / 'report' / name).read_bytes()
+        assert data.startswith(b'\x89PNG\r\n\x1a\n') and len(data) > 10_000
+
+
+def test_a_bag_without_pheromone_gives_four_plots(tmp_path):
+    bag = write_synthetic_mission(tmp_path / 'bag', pheromone=False)
+    assert write_report(bag, tmp_path / 'report')['plots'] == [
+        'trajectory.png', 'heading.png', 'wheel_speeds.png', 'errors.png']
+
+
+def test_report_of_a_truncated_bag_says_what_was_recovered(mission, tmp_path):
+    (source,) = mission.glob('*.mcap')
+    truncated = tmp_path / 'killed' / 'killed_0.mcap'
+    truncated.parent.mkdir()
+    shutil.copy(source, truncated)
+    with open(truncated, 'r+b') as stream:
+        stream.truncate(source.stat().st_size // 2)
+    summary = write_report(truncated.parent, tmp_path / 'report')
+    (recovery,) = summary['recovered']
+    assert 0 < recovery['messages'] == sum(summary['message_counts'].values())
+    assert 'was not closed cleanly' in recovery['description']
+
+
+def test_wrong_types_on_mission_topics_are_reported_not_fatal(tmp_path):
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/odom', 'std_msgs/msg/String')
+    writer.close()
+    summary = write_report(tmp_path / 'bag', tmp_path / 'report')
+    assert summary['warnings'] == ['/odom has type std_msgs/msg/String, expected '
+                                   'nav_msgs/msg/Odometry; ignored']
+    assert summary['distance_travelled'] is None and len(summary['plots']) == 4
+
+
+def test_bad_input_raises_bag_errors(tmp_path):
+    with pytest.raises(BagError, match='no such bag directory'):
+        write_report(tmp_path / 'missing', tmp_path / 'report')
+
+
+# --- the command line ---------------------------------------------------------------------------
+
+def run_script(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(REPO_ROOT / 'scripts' / 'report.py'), *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_script_writes_the_report(mission, tmp_path):
+    completed = run_script(str(mission), '--out', str(tmp_path / 'out'))
+    assert completed.returncode == 0, completed.stderr
+    assert 'wrote summary.json and 5 plots' in completed.stdout
+    check_mission_summary(json.loads((tmp_path / 'out' / 'summary.json').read_text()))
+
+
+def test_script_default_output_is_next_to_the_bag(tmp_path):
+    bag = write_synthetic_mission(tmp_path / 'run' / 'bag', pheromone=False)
+    completed = run_script(str(bag))
+    assert completed.returncode == 0, completed.stderr
+    assert (tmp_path / 'run' / 'report' / 'summary.json').exists()
+
+
+@pytest.mark.parametrize('make_input, message', [
+    (lambda d: d / 'missing', 'no such bag directory or .mcap file'),
+    (lambda d: (d / 'x.mcap').write_bytes(b'\x89MCAP0\r\nbroken') and d / 'x.mcap',
+     'was not closed cleanly'),
+    (lambda d: (d / 'y.mcap').write_text('text') and d / 'y.mcap', 'not an MCAP file'),
+])
+def test_script_bad_input_is_one_clear_line(tmp_path, make_input, message):
+    completed = run_script(str(make_input(tmp_path)), '--out', str(tmp_path / 'out'))
+    assert message in completed.stderr
+    assert 'Traceback' not in completed.stderr
+    if 'closed cleanly' not in message:
+        assert completed.returncode == 2
