@@ -145,3 +145,13 @@ def test_core_imports_without_rclpy() -> None:
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == 'ok'
+
+
+def test_advance_states_equals_advance_per_motor() -> None:
+    motor = DcMotor(SECOND, 1e-3)
+    states = np.stack([motor.initial_state(0.5, 1.0), motor.initial_state(-1.0, 0.0)], axis=1)
+    both = motor.advance_states(states, np.array([3.0, -7.0]), 130)
+    for column, voltage in enumerate((3.0, -7.0)):
+        np.testing.assert_allclose(both[:, :, column],
+                                   motor.advance(states[:, column], voltage, 130),
+                                   rtol=1e-12, atol=1e-12)

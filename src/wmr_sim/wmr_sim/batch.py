@@ -124,24 +124,23 @@ def simulate(controller: Controller, duration: float, *,
     latency = 0 if command_latency == 0.0 else steps_in(command_latency, physics_step,
                                                         'command_latency')
 
-    left_motor, right_motor = DcMotor(params, physics_step), DcMotor(params, physics_step)
+    motor = DcMotor(params, physics_step)  # the same model for both wheels
     radius, separation = params.wheel_radius, params.wheel_separation
     t = np.arange(total + 1) * physics_step
     x, y, theta = (np.empty(total + 1) for _ in range(3))
-    states = {side: np.empty((total + 1, left_motor.size)) for side in ('left', 'right')}
+    states = np.empty((total + 1, motor.size, 2))  # [sample, motor state, (left, right)]
     commands = np.zeros((total + 1, 2))
     x[0], y[0], theta[0] = pose
-    states['left'][0] = left_motor.initial_state()
-    states['right'][0] = right_motor.initial_state()
+    states[0, :, 0] = states[0, :, 1] = motor.initial_state()
 
     held = (0.0, 0.0)  # command in force [m/s]
+    volts = np.zeros(2)  # the driver's armature voltages for it [V]
     pending: deque[tuple[int, tuple[float, float]]] = deque()  # (sample it applies at, command)
     end = total
     for start in range(0, total, period):
         now = float(t[start])
         sample_pose = (float(x[start]), float(y[start]), float(theta[start]))
-        measured = (radius * float(states['left'][start, -2]),
-                    radius * float(states['right'][start, -2]))
+        measured = (radius * float(states[start, -2, 0]), radius * float(states[start, -2, 1]))
         pending.append((start + latency, _command(controller(now, sample_pose, measured), now)))
         if stop is not None and stop(now, sample_pose):
             while pending and pending[0][0] <= start:
@@ -153,19 +152,19 @@ def simulate(controller: Controller, duration: float, *,
         segment = start
         while segment < stop_at:
             while pending and pending[0][0] <= segment:
-                held = pending.popleft()[1]
+                command = pending.popleft()[1]
+                if command != held:
+                    held = command
+                    volts = np.array([motor.voltage(held[0]), motor.voltage(held[1])])
             until = stop_at if not pending else min(stop_at, max(pending[0][0], segment + 1))
-            count = until - segment
-            for side, motor, setpoint in (('left', left_motor, held[0]),
-                                          ('right', right_motor, held[1])):
-                states[side][segment + 1:until + 1] = motor.advance(
-                    states[side][segment], motor.voltage(setpoint), count)
-            left_travel = radius * np.diff(states['left'][segment:until + 1, -1])
-            right_travel = radius * np.diff(states['right'][segment:until + 1, -1])
+            states[segment + 1:until + 1] = motor.advance_states(states[segment], volts,
+                                                                 until - segment)
+            angles = states[segment:until + 1, -1]  # wheel angles [rad], (steps + 1, 2)
+            travel = radius * (angles[1:] - angles[:-1])  # [m] rolled per physics step
             start_pose = (float(x[segment]), float(y[segment]), float(theta[segment]))
             (x[segment + 1:until + 1], y[segment + 1:until + 1],
-             theta[segment + 1:until + 1]) = integrate_arcs(start_pose, left_travel,
-                                                            right_travel, separation)
+             theta[segment + 1:until + 1]) = integrate_arcs(start_pose, travel[:, 0],
+                                                            travel[:, 1], separation)
             commands[segment:until] = held
             segment = until
     else:
@@ -176,9 +175,9 @@ def simulate(controller: Controller, duration: float, *,
     keep = slice(0, end + 1)
     return SimResult(
         t=t[keep], x=x[keep], y=y[keep], theta=theta[keep],
-        v_left=radius * states['left'][keep, -2], v_right=radius * states['right'][keep, -2],
+        v_left=radius * states[keep, -2, 0], v_right=radius * states[keep, -2, 1],
         cmd_left=commands[keep, 0].copy(), cmd_right=commands[keep, 1].copy(),
-        angle_left=states['left'][keep, -1].copy(), angle_right=states['right'][keep, -1].copy())
+        angle_left=states[keep, -1, 0].copy(), angle_right=states[keep, -1, 1].copy())
 
 
 if __name__ == '__main__':

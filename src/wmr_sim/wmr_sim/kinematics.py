@@ -91,10 +91,12 @@ def integrate_arcs(pose: Pose, left_travel: np.ndarray, right_travel: np.ndarray
     as the travels.
     """
     distance = 0.5 * (right_travel + left_travel)
-    rotation = (right_travel - left_travel) / wheel_separation
-    theta = pose[2] + np.cumsum(rotation)
-    heading = theta - 0.5 * rotation
-    chord = distance * np.sinc(rotation / (2.0 * np.pi))  # np.sinc(u) = sin(pi u) / (pi u)
+    half_rotation = (0.5 / wheel_separation) * (right_travel - left_travel)
+    theta = pose[2] + 2.0 * np.cumsum(half_rotation)
+    heading = theta - half_rotation  # direction of the chord: mid-arc heading
+    sinc = np.divide(np.sin(half_rotation), half_rotation, out=np.ones_like(half_rotation),
+                     where=half_rotation != 0.0)  # sin(x)/x; exact to rounding even for tiny x
+    chord = distance * sinc
     x = pose[0] + np.cumsum(chord * np.cos(heading))
     y = pose[1] + np.cumsum(chord * np.sin(heading))
     return x, y, theta

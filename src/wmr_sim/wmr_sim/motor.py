@@ -139,6 +139,21 @@ class DcMotor:
             done += count
         return out
 
+    def advance_states(self, states: np.ndarray, voltages: np.ndarray, steps: int) -> np.ndarray:
+        """``advance`` for several motors at once: states (size, m), voltages (m,) [V].
+
+        Returns shape (steps, size, m): column j is ``advance(states[:, j], voltages[j], steps)``.
+        """
+        out = np.empty((steps, self.size, states.shape[1]))
+        done = 0
+        while done < steps:
+            count = min(self._CHUNK, steps - done)
+            out[done:done + count] = (self._phi_powers[:count] @ states
+                                      + self._input_gains[:count, :, None] * voltages)
+            states = out[done + count - 1]
+            done += count
+        return out
+
     def step(self, state: np.ndarray, voltage: float) -> np.ndarray:
         """The state after one physics step at constant ``voltage`` [V]."""
         return self.phi @ state + self.gamma * voltage
