@@ -271,3 +271,75 @@ def test_no_odometry_no_wheel_commands(graph, ros_probe) -> None:
     assert len(probe.commands) == count
     assert 'not commanding the wheels' in controller.output()
     assert controller.alive()
+
+
+# a planner-like plan through 1 m cell centres of a 20 x 20 map (45 and 90 degree corners)
+PLAN = [(1.5, 1.5), (2.5, 2.5), (3.5, 3.5), (4.5, 3.5), (5.5, 3.5), (6.5, 4.5), (6.5, 5.5),
+        (6.5, 6.5), (5.5, 7.5), (5.5, 8.5), (6.5, 9.5), (7.5, 9.5)]
+
+
+def _distance_to_polyline(x: float, y: float, points) -> float:
+    best = math.inf
+    for (ax, ay), (bx, by) in zip(points[:-1], points[1:]):
+        dx, dy = bx - ax, by - ay
+        t = min(max(((x - ax) * dx + (y - ay) * dy) / (dx * dx + dy * dy), 0.0), 1.0)
+        best = min(best, math.hypot(x - ax - t * dx, y - ay - t * dy))
+    return best
+
+
+def test_late_controller_follows_the_latched_waypoints(graph, ros_probe) -> None:
+    from nav_msgs.msg import Path
+    from rclpy.qos import DurabilityPolicy
+
+    probe = ControllerProbe(ros_probe)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    path_pub = ros_probe.node.create_publisher(Path, '/waypoints', latched)
+    plan = Path()
+    plan.header.frame_id = 'map'
+    for x, y in PLAN:
+        pose = PoseStamped()
+        pose.header.frame_id = 'map'
+        pose.pose.position.x, pose.pose.position.y = x, y
+        pose.pose.orientation.w = 1.0
+        plan.poses.append(pose)
+    path_pub.publish(plan)  # before the controller exists: it must still get the plan
+
+    for side in ('left', 'right'):
+        graph.start('wmr_sim', 'motor', name=f'motor_{side}', params_file=PARAMS_FILE,
+                    parameters={'side': side, 'use_sim_time': True, 'command_wait': 5.0})
+    graph.start('wmr_sim', 'robot', name='robot', params_file=PARAMS_FILE,
+                parameters={'real_time_factor': 4.0, 'paused': True, 'publish_rate': 100.0,
+                            'x': 1.5, 'y': 1.5, 'theta': 0.0})
+    controller = graph.start('wmr_control', 'controller', name='controller',
+                             parameters={'use_sim_time': True, 'law': 'f3mpi'})
+    probe.wait_until_matched()
+    ros_probe.wait_for(lambda: path_pub.get_subscription_count() >= 1, TIMEOUT,
+                       'controller subscribed to /waypoints')
+
+    def wheel_cmd_matched() -> bool:
+        counts = re.findall(r'/wheel_cmd: (\d+) subscription\(s\) matched', controller.output())
+        return bool(counts) and max(map(int, counts)) >= 3
+    ros_probe.wait_for(wheel_cmd_matched, TIMEOUT, 'controller /wheel_cmd matched')
+    ros_probe.wait_for(lambda: 'new plan: 12 waypoints' in controller.output(), TIMEOUT,
+                       'the latched plan received by the late controller')
+    probe.unpause_robot()
+    reached = probe.wait_reached(0, 'end of the plan reached')
+    assert reached.waypoint_count == len(PLAN) and reached.waypoint_index == len(PLAN) - 1
+
+    deviation = max(_distance_to_polyline(o.pose.pose.position.x, o.pose.pose.position.y, PLAN)
+                    for o in probe.odom)
+    assert deviation < 0.2  # [m] the driven path stays inside the planned cells
+    # (no timing comparison here: the plan is driven from the first tick, before the motors
+    # have seen an answer to wait for, so the first commands may land a tick late)
+
+    # an empty plan clears it: no waypoints, zero commands
+    count = len(probe.states)
+    path_pub.publish(Path())
+    probe.probe.wait_for(lambda: any(s.waypoint_count == 0 for s in probe.states[count:]),
+                         TIMEOUT, 'the empty plan taking effect')
+    cleared = next(k for k in range(count, len(probe.states))
+                   if probe.states[k].waypoint_count == 0)
+    probe.probe.wait_for(lambda: len(probe.states) > cleared + 20, TIMEOUT, 'states after')
+    assert all(s.waypoint_count == 0 and not s.goal_reached and s.left_command == 0.0
+               and s.right_command == 0.0 for s in probe.states[cleared:])
