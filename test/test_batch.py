@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from conftest import REPO_ROOT
 from wmr_sim.batch import simulate
 from wmr_sim.motor import armature_voltage
 from wmr_sim.params import RobotParams
@@ -162,3 +164,28 @@ def test_core_imports_without_rclpy() -> None:
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == 'ok'
+
+
+def _readme_simulation_section() -> str:
+    text = (REPO_ROOT / 'README.md').read_text()
+    start = text.index('## Simulation (wmr_sim)')
+    return text[start:text.index('\n## ', start + 1)]
+
+
+def test_readme_example_prints_what_the_readme_says() -> None:
+    section = _readme_simulation_section()
+    code = re.search(r'```python\n(.*?)```', section, flags=re.DOTALL).group(1)
+    claimed = re.search(r'```\n\nprints `([^`]*)`', section).group(1)
+    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                            cwd=REPO_ROOT)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == claimed
+
+
+def test_bench_batch_part_runs() -> None:
+    result = subprocess.run([sys.executable, str(REPO_ROOT / 'bench' / 'sim_bench.py'),
+                             '--no-graph', '--duration', '2'], capture_output=True, text=True,
+                            cwd=REPO_ROOT, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert re.search(r'speed\s+\d+ x real time', result.stdout), result.stdout
+    assert 'vs plain per-step loop' in result.stdout and 'vs scipy solve_ivp' in result.stdout

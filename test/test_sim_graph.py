@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import bisect
 import math
+import re
+import shlex
 import time
 from pathlib import Path
 
@@ -25,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wmr_msgs.msg import WheelSpeeds
 
+from conftest import REPO_ROOT
 from wmr_sim.batch import simulate
 from wmr_sim.kinematics import integrate_arcs
 from wmr_sim.params import CLOCK_PERIOD, THESIS_ROBOT
@@ -281,3 +284,19 @@ def test_controller_commands_apply_one_tick_later(graph, ros_probe) -> None:
     assert abs(math.remainder(heading(odom) - batch.theta[-1], 2.0 * math.pi)) < 0.01
     # lock-step (the motors wait for each answer): exact, however late the probe answered
     assert_equals_per_tick_batch(odom, batch)
+
+
+def test_readme_commands_start_the_simulated_robot(graph, ros_probe) -> None:
+    text = (REPO_ROOT / 'README.md').read_text()
+    start = text.index('## Simulation (wmr_sim)')
+    block = re.search(r'```bash\n(.*?)```', text[start:], flags=re.DOTALL).group(1)
+    commands = [line for line in block.splitlines() if line.startswith('install/')]
+    assert len(commands) == 3
+    recorder = Recorder(ros_probe)
+    for index, line in enumerate(commands):
+        graph.start_command(shlex.split(line), label=f'readme-{index}', cwd=REPO_ROOT)
+    ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 1.0, STARTUP_TIMEOUT,
+                       '/odom from the README commands at 1 s of sim time')
+    assert recorder.odom[-1].header.frame_id == 'odom'
+    assert {tuple(s.name) for s in recorder.joint_states} == {('left_wheel_joint',),
+                                                             ('right_wheel_joint',)}
