@@ -14,10 +14,15 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- independent references in the simulator tests: solve_ivp, expm, forced_response -->
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>python3-control</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
