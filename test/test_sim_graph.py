@@ -300,3 +300,30 @@ def test_readme_commands_start_the_simulated_robot(graph, ros_probe) -> None:
     assert recorder.odom[-1].header.frame_id == 'odom'
     assert {tuple(s.name) for s in recorder.joint_states} == {('left_wheel_joint',),
                                                              ('right_wheel_joint',)}
+
+
+def test_a_silent_controller_costs_one_wait_then_the_timeout_stops_the_robot(graph,
+                                                                             ros_probe) -> None:
+    """The fault case: a controller answering every tick dies (here: falls silent at 1 s)."""
+    recorder = Recorder(ros_probe)
+    answered: list[int] = []
+
+    def clock_callback(msg: Clock) -> None:
+        stamp = nanoseconds(msg.clock)
+        if recorder.joint_states and stamp < 1_000_000_000 and stamp not in answered:
+            answered.append(stamp)
+            publish(recorder, stamp * 1e-9, 1.0, 1.0)
+
+    ros_probe.node.create_subscription(Clock, '/clock', clock_callback, QoSProfile(depth=100))
+    start_graph(graph, recorder, real_time_factor=4.0, command_wait=0.5)
+    recorder.unpause()
+    ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 2.5, STARTUP_TIMEOUT,
+                       'sim time going on after the controller fell silent')
+    first, last = min(answered) * 1e-9, max(answered) * 1e-9  # last: in force from then on
+    moving = [w for w in recorder.wheel_speeds if first + 0.1 <= seconds(w.header.stamp) <= last]
+    stopped = [w for w in recorder.wheel_speeds if seconds(w.header.stamp) >= last + 0.55]
+    assert moving and stopped
+    assert all(w.left == pytest.approx(1.0, abs=1e-6) for w in moving)
+    assert all(abs(w.left) < 1e-6 and abs(w.right) < 1e-6 for w in stopped)
+    for process in graph.processes[:2]:
+        assert 'integrating without it, no longer waiting' in process.output()
