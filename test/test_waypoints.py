@@ -48,15 +48,34 @@ def test_heading_error_sign_convention() -> None:
         math.atan2(-0.1, -1.0) - 3.0 + 2 * math.pi)
 
 
-def test_distance_error_is_the_remaining_plan_length() -> None:
+def test_each_leg_is_a_go_to_goal_with_its_own_universe_and_gains() -> None:
     follower = WaypointFollower('f3mpi')
-    follower.set_plan([(3.0, 0.0), (3.0, 4.0), (6.0, 8.0)], (0.0, 0.0, 0.0))
+    follower.set_plan([(3.0, 0.0), (3.0, 40.0)], (0.0, 0.0, 0.0))
     step = follower.step((0.0, 0.0, 0.0), 0.01)
-    assert step.distance_error == pytest.approx(3.0 + 4.0 + 5.0)
-    assert (step.waypoint_index, step.waypoint_count) == (0, 3)
-    # the universe is the plan length; the gains those of the nearest target (12 m: 10x10y)
-    assert follower.law.config.distance_universe == pytest.approx(12.0)
+    assert step.distance_error == pytest.approx(3.0)  # to the current waypoint
+    assert (step.waypoint_index, step.waypoint_count) == (0, 2)
+    # the leg's initial distance is the universe; its gains the nearest target's (3 m: 10x10y)
+    assert follower.law.config.distance_universe == pytest.approx(3.0)
     assert follower.law.gains == THESIS_GAINS['f3mpi']['10x10y']
+    step = follower.step((2.9, 0.0, 1.5), 0.01)  # inside the switching radius: next leg
+    assert step.waypoint_index == 1 and step.distance_error == pytest.approx(math.hypot(0.1, 40))
+    assert follower.law.config.distance_universe == pytest.approx(math.hypot(0.1, 40))
+    assert follower.law.gains == THESIS_GAINS['f3mpi']['30x10y']  # 40 m: nearest 31.6 m
+
+
+def test_path_following_steers_for_a_carrot_on_the_segment() -> None:
+    config = FollowerConfig(lookahead=1.0)
+    follower = WaypointFollower('p', config)
+    follower.set_plan([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)], (0.0, 0.0, 0.0))
+    # 0.5 m left of the segment at x = 4: the carrot is (5, 0), 1 m further along it
+    assert follower.carrot((4.0, 0.5, 0.0)) == pytest.approx((5.0, 0.0))
+    step = follower.step((4.0, 0.5, 0.0), 0.01)
+    assert step.heading_error == pytest.approx(math.atan2(-0.5, 1.0))
+    assert follower.carrot((9.6, 0.2, 0.0)) == pytest.approx((10.0, 0.0))  # not past the waypoint
+    goal = WaypointFollower('p', config)  # go to goal: the heading error is to the goal itself
+    goal.set_goal((10.0, 0.0), (0.0, 0.5, 0.0))
+    assert goal.step((4.0, 0.5, 0.0), 0.01).heading_error == pytest.approx(
+        math.atan2(-0.5, 6.0))
 
 
 def test_switching_by_radius_and_by_passing() -> None:
@@ -162,14 +181,23 @@ def test_bad_config_is_rejected() -> None:
         FollowerConfig(goal_tolerance=-0.1)
 
 
-@pytest.mark.parametrize('law', ['f3mpi', 'p', 'f5mp'])
-def test_grid_path_is_tracked_closely_in_the_simulator(law: str) -> None:
-    run = run_plan(law, GRID_PATH, initial_pose=(1.5, 1.5, 0.0), duration=60.0)
-    result = run.result
-    deviation = _distance_to_polyline(result.x, result.y, GRID_PATH)
-    assert run.metrics.reached
-    assert np.max(deviation) < 0.2  # [m] well inside a 1 m cell around the path
-    assert run.metrics.final_distance < 0.1
+# plans as the planner sends them (line-of-sight smoothed: long legs, sharp corners)
+SMOOTHED_PATHS = [[(1.0, 1.0), (17.0, 11.0), (20.0, 14.0), (20.0, 20.0)],
+                  [(1.0, 1.0), (5.0, 12.0), (3.0, 18.0), (19.0, 19.0)],
+                  [(2.0, 18.0), (18.0, 2.0), (18.0, 18.0), (2.0, 2.0)]]
+
+
+@pytest.mark.parametrize('law', ['f3mpi', 'p', 'f5mp', 'f7mpi'])
+@pytest.mark.parametrize('path', [GRID_PATH] + SMOOTHED_PATHS,
+                         ids=['grid', 'smoothed-1', 'smoothed-2', 'smoothed-3'])
+def test_paths_are_tracked_closely_in_the_simulator(law: str, path) -> None:
+    for theta in (0.0, math.pi):
+        run = run_plan(law, path, initial_pose=(*path[0], theta), duration=60.0)
+        result = run.result
+        deviation = _distance_to_polyline(result.x, result.y, path)
+        assert run.metrics.reached
+        assert np.max(deviation) < 0.2  # [m] the planner keeps 0.4 m from obstacle cells
+        assert run.metrics.final_distance < 0.1
 
 
 def test_goal_behind_the_robot_is_reached() -> None:

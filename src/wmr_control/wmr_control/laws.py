@@ -162,18 +162,6 @@ class ControlLaw:
         self._limiter.saturated = False
         self._held = False
 
-    def target_changed(self) -> None:
-        """The goal moved to the next waypoint.
-
-        The heading channel starts afresh (its integral belonged to the old bearing); the
-        distance channel (the remaining plan length is continuous) only skips the
-        derivative of the jump.
-        """
-        if self._heading_pid is not None:
-            self._heading_pid.reset()
-        if self._distance_pid is not None:
-            self._distance_pid.rebase()
-
     @property
     def saturated(self) -> bool:
         """Whether the last command had to be scaled down to the wheel speed limit."""
@@ -199,7 +187,8 @@ class ControlLaw:
             left, right = self._fuzzy.infer(distance_error, heading_error)
         if self._distance_pid is not None and self._heading_pid is not None:
             speed = self._distance_pid.update(distance_error, dt, hold_integral=self._held)
-            turn = self._heading_pid.update(heading_error, dt)
+            governed = speed_cap is not None and speed_cap < self.config.max_wheel_speed
+            turn = self._heading_pid.update(heading_error, dt, hold_integral=governed)
             left += speed - turn
             right += speed + turn
         capped = False

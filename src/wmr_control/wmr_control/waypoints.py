@@ -1,37 +1,41 @@
 """Waypoint following: a plan of (x, y) waypoints driven with one of the 15 laws.
 
-Errors fed to the law at every step, from the pose (x, y, theta) and the current
-waypoint:
+Every leg of the plan (from where the robot is to the current waypoint) is one of the
+thesis's go-to-goal experiments: it gets its own law instance whose fuzzy distance
+universe is the leg's initial distance (the thesis: "0-14 because the target was set
+to be at 14 m") and whose PID gains are those the thesis tuned for its target nearest
+in distance (tables 4.1-4.5). Either can be overridden. The errors fed to the law,
+from the pose (x, y, theta):
 
-- heading error: bearing of the current waypoint minus theta, wrapped to [-pi, pi];
-- distance error: the length of the rest of the plan, i.e. the distance to the
-  current waypoint plus the segments after it. For a single goal this is the
-  thesis's distance error; along a path it keeps the robot from slowing down at
-  every intermediate waypoint.
-
-Each plan gets its own law instance. The fuzzy distance universe is the plan's
-length at the moment it is set (the thesis: "0-14 because the target was set to be
-at 14 m") and the PID gains are those the thesis tuned for the target nearest in
-distance (table 4.x). Either can be overridden.
+- distance error: distance from the robot to the current waypoint [m];
+- heading error [rad], wrapped to [-pi, pi]: go to goal (a plan of one waypoint), to
+  the goal itself, exactly as in the thesis; path following (two or more waypoints),
+  to a carrot on the current segment, ``lookahead`` metres ahead of the robot's
+  projection onto it (never past the waypoint), so a sideways offset from the
+  polyline is steered out instead of only aimed past.
 
 Switching: an intermediate waypoint is done when the robot is within
 ``switching_radius`` of it or has passed it (crossed the line through it
-perpendicular to the segment leading to it). The last waypoint is reached when the
-robot is within ``goal_tolerance``; from then on the command is zero.
+perpendicular to the segment leading to it); the next leg then starts. The last
+waypoint is reached when the robot is within ``goal_tolerance``; from then on the
+command is zero.
 
 A governor caps the forward (common) speed by the heading error, before the wheel
 limiter: ``max_wheel_speed`` while ``|e|`` is below a slowdown threshold, falling
 linearly to 0 (turn in place) at a stop threshold. Two modes:
 
-- go to goal (a plan of one waypoint): thresholds ``goal_slowdown_heading`` (1 rad, the
-  edge of the thesis's heading universe, beyond which the fuzzy laws saturate anyway)
-  and ``goal_stop_heading`` (1.5 rad). Within 1 rad the law acts alone, as in the thesis's
+- go to goal: thresholds ``goal_slowdown_heading`` (1 rad, the edge of the thesis's
+  heading universe, beyond which the fuzzy laws saturate anyway) and
+  ``goal_stop_heading`` (1.5 rad). Within 1 rad the law acts alone, as in the thesis's
   experiments (initial heading errors 0.32 and 0.79 rad); a goal far to the side or
   behind is turned to first instead of circled (a goal inside the law's turning circle
   would otherwise be orbited for ever);
-- path following (two or more waypoints): ``corner_slowdown_heading`` (0.2 rad) and
-  ``corner_stop_heading`` (0.8 rad): the robot turns on the spot at sharp corners and
-  stays close to the polyline.
+- path following: ``corner_slowdown_heading`` (0.1 rad) and ``corner_stop_heading``
+  (0.5 rad): the robot turns on the spot at sharp corners and stays close to the
+  polyline. Here the cap always applies, also at full speed: the forward speed is held
+  to ``max_wheel_speed`` before the wheel limiter, so the law's turning term is not
+  scaled away by a distance term far above the limit (Kp times a long leg) and the
+  robot keeps steering onto the segment.
 """
 
 from __future__ import annotations
@@ -70,17 +74,18 @@ class FollowerConfig:
 
     goal_tolerance: float = 0.1  # [m] the last waypoint is reached inside this radius
     switching_radius: float = 0.25  # [m] an intermediate waypoint is done inside this radius
-    corner_slowdown_heading: float = 0.2  # [rad] path following: full speed up to this |e|
-    corner_stop_heading: float = 0.8  # [rad] path following: turn in place beyond this |e|
+    lookahead: float = 1.0  # [m] path following: carrot distance along the segment
+    corner_slowdown_heading: float = 0.1  # [rad] path following: full speed up to this |e|
+    corner_stop_heading: float = 0.5  # [rad] path following: turn in place beyond this |e|
     goal_slowdown_heading: float = 1.0  # [rad] go to goal: full speed up to this |e|
     goal_stop_heading: float = 1.5  # [rad] go to goal: turn in place beyond this |e|
     max_wheel_speed: float = 6.0  # [m/s] fig. 3.14
     heading_universe: float = 1.0  # [rad] fuzzy heading universe +-this
-    distance_universe: float = 0.0  # [m] fuzzy distance universe; 0 = the plan's length
+    distance_universe: float = 0.0  # [m] fuzzy distance universe; 0 = each leg's distance
     min_distance_universe: float = 1.0  # [m] floor of the automatic distance universe
 
     def __post_init__(self) -> None:
-        for name in ('goal_tolerance', 'switching_radius', 'corner_slowdown_heading',
+        for name in ('goal_tolerance', 'switching_radius', 'lookahead', 'corner_slowdown_heading',
                      'corner_stop_heading', 'goal_slowdown_heading', 'goal_stop_heading',
                      'max_wheel_speed', 'heading_universe', 'min_distance_universe'):
             value = getattr(self, name)
@@ -101,7 +106,7 @@ class FollowerStep:
     """The outcome of one control step."""
 
     command: WheelSpeeds  # [m/s]
-    distance_error: float  # [m] remaining plan length (0 without a plan)
+    distance_error: float  # [m] to the current waypoint (0 without a plan)
     heading_error: float  # [rad]
     waypoint_index: int  # index of the current waypoint in the plan
     waypoint_count: int
@@ -143,7 +148,7 @@ class WaypointFollower:
         self.index = 0
         self.goal_reached = False
         self._segment_start: tuple[float, float] = (0.0, 0.0)
-        self._plan_length = 0.0
+        self._leg_distance = 0.0  # [m] distance to the current waypoint when its leg began
 
     # ------------------------------------------------------------------ plan
 
@@ -159,8 +164,7 @@ class WaypointFollower:
             return
         self._segment_start = (pose[0], pose[1])
         self._skip_reached(pose)
-        self._plan_length = self.remaining_length(pose)
-        self.law = self._make_law()
+        self._start_leg(pose)
 
     def set_goal(self, goal: Sequence[float], pose: Sequence[float]) -> None:
         """A plan of one waypoint (go to goal)."""
@@ -177,32 +181,27 @@ class WaypointFollower:
         if self.waypoints and not self.goal_reached:
             self.law = self._make_law()
 
+    def _start_leg(self, pose: Sequence[float]) -> None:
+        """A fresh law for the leg from ``pose`` to the current waypoint."""
+        self._leg_distance = math.dist(pose[:2], self.waypoints[self.index])
+        self.law = self._make_law()
+
     def _make_law(self) -> ControlLaw:
         config = self.config
-        universe = config.distance_universe or max(self._plan_length,
+        universe = config.distance_universe or max(self._leg_distance,
                                                    config.min_distance_universe)
         overrides = {'heading_universe': config.heading_universe,
                      'max_wheel_speed': config.max_wheel_speed,
                      'distance_universe': universe}
         if self.gains is not None:
             overrides['gains'] = self.gains
-        return make_law(self.law_name, distance=max(self._plan_length, 1e-6), **overrides)
+        return make_law(self.law_name, distance=max(self._leg_distance, 1e-6), **overrides)
 
     @property
     def path_following(self) -> bool:
         return len(self.waypoints) > 1
 
     # ------------------------------------------------------------------ geometry
-
-    def remaining_length(self, pose: Sequence[float]) -> float:
-        """Distance [m] from the pose to the current waypoint plus the segments after it."""
-        if not self.waypoints:
-            return 0.0
-        current = self.waypoints[self.index]
-        length = math.dist(pose[:2], current)
-        for a, b in zip(self.waypoints[self.index:], self.waypoints[self.index + 1:]):
-            length += math.dist(a, b)
-        return length
 
     def _passed(self, pose: Sequence[float]) -> bool:
         """Whether the pose is beyond the current waypoint along the segment leading to it."""
@@ -213,7 +212,8 @@ class WaypointFollower:
             return False
         return (pose[0] - wx) * ux + (pose[1] - wy) * uy > 0.0
 
-    def _skip_reached(self, pose: Sequence[float]) -> None:
+    def _skip_reached(self, pose: Sequence[float]) -> bool:
+        """Advance past every waypoint already done; whether any was."""
         last = len(self.waypoints) - 1
         switched = False
         while self.index < last and (
@@ -222,8 +222,19 @@ class WaypointFollower:
             self._segment_start = self.waypoints[self.index]
             self.index += 1
             switched = True
-        if switched and self.law is not None:
-            self.law.target_changed()
+        return switched
+
+    def carrot(self, pose: Sequence[float]) -> tuple[float, float]:
+        """The point ``lookahead`` ahead of the pose's projection on the current segment."""
+        wx, wy = self.waypoints[self.index]
+        sx, sy = self._segment_start
+        length = math.hypot(wx - sx, wy - sy)
+        if length == 0.0:
+            return wx, wy
+        ux, uy = (wx - sx) / length, (wy - sy) / length
+        along = (pose[0] - sx) * ux + (pose[1] - sy) * uy
+        along = min(max(along, 0.0) + self.config.lookahead, length)
+        return sx + along * ux, sy + along * uy
 
     def _speed_cap(self, error: float) -> float:
         config = self.config
@@ -242,19 +253,19 @@ class WaypointFollower:
         count = len(self.waypoints)
         if not count:
             return FollowerStep(STOP, 0.0, 0.0, 0, 0, False, False)
-        self._skip_reached(pose)
+        if self._skip_reached(pose) and self.law is not None:
+            self._start_leg(pose)
         target = self.waypoints[self.index]
-        distance = self.remaining_length(pose)
-        error = heading_error(pose, target)
+        distance = math.dist(pose[:2], target)
+        error = heading_error(pose, self.carrot(pose) if self.path_following else target)
         last = self.index == count - 1
-        if not self.goal_reached and last and math.dist(pose[:2], target) < \
-                self.config.goal_tolerance:
+        if not self.goal_reached and last and distance < self.config.goal_tolerance:
             self.goal_reached = True
         if self.goal_reached or self.law is None:
             return FollowerStep(STOP, distance, error, self.index, count, True, True)
         cap = self._speed_cap(error)
-        if cap >= self.config.max_wheel_speed:
-            cap = None  # the law alone (the limiter caps at max_wheel_speed anyway)
+        if cap >= self.config.max_wheel_speed and not self.path_following:
+            cap = None  # go to goal: the law alone, as the thesis ran it
         command = self.law.compute(distance, error, dt, speed_cap=cap)
         return FollowerStep(command, distance, error, self.index, count, False, True)
 
