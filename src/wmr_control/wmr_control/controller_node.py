@@ -48,33 +48,44 @@ from wmr_control.waypoints import FollowerConfig, FollowerStep, WaypointFollower
 ACCEPTED_FRAMES = ('odom', 'map')  # coincide in the simulator (docs/architecture.md)
 CATCH_UP = 1_000_000_000  # [ns] further behind sim time than this, skip ahead instead
 
+_FOLLOWER = FollowerConfig()  # the core's defaults are the node's defaults
+_ANGLE = (1e-3, math.pi)  # [rad] range of the governor thresholds
+
 # name -> (default, description, (low, high) or None)
 PARAMETERS: dict[str, tuple[Any, str, Optional[tuple[float, float]]]] = {
     'law': ('f3mpi', 'control law, one of: ' + ' '.join(LAW_NAMES), None),
     'control_rate': (100.0, 'control steps per second of sim time [Hz]', (1.0, 1000.0)),
     'odom_timeout': (0.5, 'odometry older than this stops the wheel commands [s]',
                      (0.01, 60.0)),
-    'goal_tolerance': (0.1, 'the last waypoint is reached inside this radius [m]',
-                       (1e-3, 10.0)),
-    'switching_radius': (0.25, 'an intermediate waypoint is done inside this radius [m]',
-                         (1e-3, 10.0)),
-    'corner_slowdown_heading': (0.2, 'path following: full forward speed up to this '
-                                     'heading error [rad]', (1e-3, math.pi)),
-    'corner_stop_heading': (0.8, 'path following: turn in place beyond this heading '
-                                 'error [rad]', (1e-3, math.pi)),
-    'goal_slowdown_heading': (1.0, 'go to goal: full forward speed up to this heading error '
-                                   '[rad]', (1e-3, math.pi)),
-    'goal_stop_heading': (1.5, 'go to goal: turn in place beyond this heading error [rad]',
-                          (1e-3, math.pi)),
-    'max_wheel_speed': (6.0, 'wheel speed limit and top of the fuzzy output universe '
-                             '(fig. 3.14) [m/s]', (1e-3, 100.0)),
-    'fuzzy.heading_universe': (1.0, 'fuzzy heading error universe is +-this (thesis: 1) '
-                                    '[rad]', (1e-3, math.pi)),
-    'fuzzy.distance_universe': (0.0, 'fuzzy distance universe top [m]; 0 = the length of '
-                                     'the plan when it is set (thesis: the initial distance '
-                                     'to the goal)', (0.0, 1e4)),
-    'fuzzy.min_distance_universe': (1.0, 'floor of the automatic distance universe [m]',
-                                    (1e-3, 1e4)),
+    'goal_tolerance': (_FOLLOWER.goal_tolerance,
+                       'the last waypoint is reached inside this radius [m]', (1e-3, 10.0)),
+    'switching_radius': (_FOLLOWER.switching_radius,
+                         'an intermediate waypoint is done inside this radius [m]', (1e-3, 10.0)),
+    'lookahead': (_FOLLOWER.lookahead,
+                  'path following: the heading error points at a carrot this far ahead on '
+                  'the current segment [m]', (1e-3, 100.0)),
+    'corner_slowdown_heading': (_FOLLOWER.corner_slowdown_heading,
+                                'path following: full forward speed up to this heading '
+                                'error [rad]', _ANGLE),
+    'corner_stop_heading': (_FOLLOWER.corner_stop_heading,
+                            'path following: turn in place beyond this heading error [rad]',
+                            _ANGLE),
+    'goal_slowdown_heading': (_FOLLOWER.goal_slowdown_heading,
+                              'go to goal: full forward speed up to this heading error [rad]',
+                              _ANGLE),
+    'goal_stop_heading': (_FOLLOWER.goal_stop_heading,
+                          'go to goal: turn in place beyond this heading error [rad]', _ANGLE),
+    'max_wheel_speed': (_FOLLOWER.max_wheel_speed,
+                        'wheel speed limit and top of the fuzzy output universe (fig. 3.14) '
+                        '[m/s]', (1e-3, 100.0)),
+    'fuzzy.heading_universe': (_FOLLOWER.heading_universe,
+                               'fuzzy heading error universe is +-this (thesis: 1) [rad]', _ANGLE),
+    'fuzzy.distance_universe': (_FOLLOWER.distance_universe,
+                                "fuzzy distance universe top [m]; 0 = each leg's initial "
+                                'distance to its waypoint (thesis: the initial distance to '
+                                'the goal)', (0.0, 1e4)),
+    'fuzzy.min_distance_universe': (_FOLLOWER.min_distance_universe,
+                                    'floor of the automatic distance universe [m]', (1e-3, 1e4)),
     'pid.use_thesis_gains': (True, 'true: the gains of tables 4.1-4.5 for the thesis target '
                                    'nearest in distance; false: pid.kp, pid.ki, pid.kd', None),
     'pid.kp': (1.0, 'proportional gain (used when pid.use_thesis_gains is false) [1/s]',
@@ -83,8 +94,8 @@ PARAMETERS: dict[str, tuple[Any, str, Optional[tuple[float, float]]]] = {
                (0.0, 1e4)),
     'pid.kd': (0.0, 'derivative gain (used when pid.use_thesis_gains is false) [-]',
                (0.0, 1e4)),
-    'pid.derivative_filter': (0.05, 'time constant of the derivative low-pass [s]',
-                              (0.0, 10.0)),
+    'pid.derivative_filter': (PidGains(kp=0.0).derivative_filter,
+                              'time constant of the derivative low-pass [s]', (0.0, 10.0)),
 }
 
 
@@ -160,6 +171,7 @@ class ControllerNode(Node):
         get = (lambda name: values[name]) if values is not None else self._param
         return FollowerConfig(
             goal_tolerance=get('goal_tolerance'), switching_radius=get('switching_radius'),
+            lookahead=get('lookahead'),
             corner_slowdown_heading=get('corner_slowdown_heading'),
             corner_stop_heading=get('corner_stop_heading'),
             goal_slowdown_heading=get('goal_slowdown_heading'),
