@@ -53,8 +53,10 @@ def _skfuzzy_simulation(base: RuleBase, controller):
 
     def variable(kind, name, linguistic):
         universe = np.linspace(linguistic.low, linguistic.high, 1001)
-        made = kind(universe, name) if kind is ctrl.Antecedent else kind(universe, name,
-                                                                         defuzzify_method='centroid')
+        if kind is ctrl.Antecedent:
+            made = kind(universe, name)
+        else:
+            made = kind(universe, name, defuzzify_method='centroid')
         for label, mf in linguistic.terms:
             made[label] = skfuzzy.trimf(universe, [mf.a, mf.b, mf.d])
         return made

@@ -22,9 +22,12 @@ text) add the PID terms to the fuzzy output. docs/thesis-notes.md says why.
 
 Anti-windup: the distance channel holds its integral while the wheel limiter is
 saturating or a speed cap is holding the forward speed down (the error is a distance,
-always >= 0, so integrating could only push further into saturation); the heading channel's integral term is bounded by
-+-max_wheel_speed. Neither channel's output is clipped on its own: only the final
-wheel limiter acts, so the ratio of the two channels (the curvature) survives.
+always >= 0, so integrating could only push further into saturation); the heading
+channel holds its integral while a speed cap below the limit is in force (the robot is
+then turning on the spot: the integral would wind up and steer it off the next segment
+afterwards); both integral terms are bounded by +-max_wheel_speed. Neither channel's
+output is clipped on its own: only the final wheel limiter acts, so the ratio of the
+two channels (the curvature) survives.
 
     law = make_law('f3mpi', THESIS_TARGETS[0])
     left, right = law.compute(distance_error=12.0, heading_error=0.3, dt=0.01)

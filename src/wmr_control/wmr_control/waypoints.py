@@ -95,7 +95,8 @@ class FollowerConfig:
             raise ValueError(f'distance_universe must be finite and >= 0 (0 = automatic), '
                              f'got {self.distance_universe}')
         for kind in ('corner', 'goal'):
-            slow, stop = (getattr(self, f'{kind}_{which}_heading') for which in ('slowdown', 'stop'))
+            slow = getattr(self, f'{kind}_slowdown_heading')
+            stop = getattr(self, f'{kind}_stop_heading')
             if stop <= slow:
                 raise ValueError(f'{kind}_stop_heading ({stop} rad) must exceed '
                                  f'{kind}_slowdown_heading ({slow} rad)')
