@@ -7,15 +7,16 @@ CDR, with the QoS rosbag2 would request: reliable and transient local only when 
 offers them, so latched topics (``/map``, ``/plan``) published before the recorder started are
 received. The publishers' QoS profiles and type hash go into the bag.
 
-Callbacks only queue ``(topic, bytes, receive time, source time, sequence)``; a writer thread
-owns the :class:`wmr_sim.bag.BagWriter`, so compression and disk writes never hold up the
-executor. SIGINT or SIGTERM closes the bag cleanly (summary, indexes, metadata.yaml).
+The subscriptions are served by a recording thread of their own that takes every waiting
+message at once and writes it with :class:`wmr_sim.bag.BagWriter` (log time: the middleware's
+receive timestamp; publish time: the source timestamp; sequence: the publisher's), so the
+executor only handles parameters and discovery and compression never holds it up. SIGINT or
+SIGTERM takes what was delivered, then closes the bag cleanly (summary, indexes,
+metadata.yaml).
 """
 
 from __future__ import annotations
 
-import functools
-import queue
 import re
 import signal
 import sys
@@ -29,8 +30,10 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.type_support import check_is_valid_msg_type
 from rclpy.parameter import Parameter
 
 from .bag import BagError, BagWriter, adapt_request_to_offers
@@ -102,40 +105,86 @@ def _validate(name: str, value: Any) -> str | None:
     return None
 
 
-class _BagWriterThread(threading.Thread):
-    """Owns the BagWriter; applies queued topic registrations and messages in order."""
+class _RecordingThread(threading.Thread):
+    """Takes every message of the recorder's subscriptions and writes it to the bag.
 
-    def __init__(self, writer: BagWriter, logger: Any) -> None:
-        super().__init__(name='bag_writer', daemon=True)
+    The subscriptions are rcl subscriptions of the record node that rclpy's executor does not
+    see: this thread waits on them with its own wait set and, when one is ready, takes every
+    message it holds (rclpy's executor takes one message per wait, several times slower). So
+    the executor only serves parameters and discovery, and never waits for the disk or zstd;
+    log times are the middleware's receive timestamps, so taking later changes nothing.
+    """
+
+    def __init__(self, node: 'RecordNode', writer: BagWriter) -> None:
+        super().__init__(name='recording', daemon=True)
+        self.node = node
         self.writer = writer
-        self.logger = logger
-        self.items: queue.SimpleQueue = queue.SimpleQueue()
-        self.written = 0
+        self.lock = threading.Lock()  # guards the writer and the subscription list
+        self.subscriptions: list[tuple[str, type, Any]] = []  # (topic, type, rcl handle)
+        self.received: dict[str, int] = {}
         self.failed: str | None = None
+        self._stop_requested = threading.Event()
+
+    def add_topic(self, name: str, type_name: str, message_type: type, profiles: list,
+                  type_hash: str | None, qos: Any) -> None:
+        """Register the topic in the bag, then subscribe (so no message precedes its channel)."""
+        with self.lock:
+            self.writer.add_topic(name, type_name, offered_qos_profiles=profiles,
+                                  type_description_hash=type_hash)
+            check_is_valid_msg_type(message_type)  # also loads the type support
+            with self.node.handle:
+                handle = _rclpy.Subscription(self.node.handle, message_type, name,
+                                             qos.get_c_qos_profile())
+            self.received[name] = 0
+            self.subscriptions = self.subscriptions + [(name, message_type, handle)]
 
     def run(self) -> None:
+        wait_set, waited_on = None, None
+        while not self._stop_requested.is_set():
+            subscriptions = self.subscriptions
+            if not subscriptions:
+                self._stop_requested.wait(0.05)
+                continue
+            if subscriptions is not waited_on:
+                wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, 0, 0,
+                                          self.node.context.handle)
+                waited_on = subscriptions
+            wait_set.clear_entities()
+            for _name, _type, handle in subscriptions:
+                wait_set.add_subscription(handle)
+            wait_set.wait(50_000_000)  # [ns] also the longest wait for a new topic or a stop
+            ready = set(wait_set.get_ready_entities('subscription'))
+            for name, message_type, handle in subscriptions:
+                if handle.pointer in ready:
+                    self._take_all(name, message_type, handle)
+
+    def _take_all(self, name: str, message_type: type, handle: Any) -> None:
         while True:
-            item = self.items.get()
-            if item is None:
+            with handle:
+                taken = handle.take_message(message_type, True)
+            if taken is None:
                 return
+            data, info = taken
+            self.received[name] += 1
             if self.failed is not None:
                 continue
             try:
-                if item[0] is None:  # ('topic', ...) registration
-                    _, name, type_name, profiles, type_hash = item
-                    self.writer.add_topic(name, type_name, offered_qos_profiles=profiles,
-                                          type_description_hash=type_hash)
-                else:
-                    self.writer.write(*item)
-                    self.written += 1
+                with self.lock:
+                    self.writer.write(name, data, *self.node.times(info))
             except (BagError, OSError) as error:
                 self.failed = str(error)
-                self.logger.error(f'writing the bag failed, recording stopped: {error}')
+                self.node.get_logger().error(f'writing the bag failed, recording stopped: '
+                                             f'{error}')
 
     def finish(self) -> Any:
-        self.items.put(None)
+        """Stop, take what the middleware has already delivered, close the bag."""
+        self._stop_requested.set()
         self.join()
-        return self.writer.close()
+        for name, message_type, handle in self.subscriptions:
+            self._take_all(name, message_type, handle)
+            handle.destroy_when_not_in_use()
+        with self.lock:
+            return self.writer.close()
 
 
 class RecordNode(Node):
@@ -154,10 +203,8 @@ class RecordNode(Node):
                            compression=self.get_parameter('compression').value,
                            chunk_size=int(self.get_parameter('chunk_size').value))
         self.bag_directory = writer.directory
-        self.writer_thread = _BagWriterThread(writer, self.get_logger())
-        self.writer_thread.start()
-        self.recorded: dict[str, Any] = {}  # topic -> subscription
-        self.received: dict[str, int] = {}
+        self.recording = _RecordingThread(self, writer)
+        self.recording.start()
         self._skipped: set[str] = set()
         self._closed = False
         self._use_sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -185,7 +232,7 @@ class RecordNode(Node):
         self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, describe(
             '[bytes] uncompressed size at which a chunk is written; a SIGKILL loses at most '
             'the last chunk', integer_range=integer_range(1024, 64 * 1024 * 1024)))
-        self.declare_parameter('queue_depth', 1000, describe(
+        self.declare_parameter('queue_depth', 10000, describe(
             'history depth of each subscription (keep_last); large so bursts are not dropped',
             integer_range=integer_range(1, 100000)))
         self.declare_parameter('discovery_period', 0.1, describe(
@@ -224,7 +271,7 @@ class RecordNode(Node):
         if self._use_sim_time and self.get_clock().now().nanoseconds == 0:
             return  # rosbag2 waits for /clock before subscribing when on sim time
         for name, types in self.get_topic_names_and_types():
-            if name in self.recorded or name in self._skipped:
+            if name in self.recording.received or name in self._skipped:
                 continue
             if not self.selection.selects(name):
                 continue
@@ -251,23 +298,28 @@ class RecordNode(Node):
         if type_hash.startswith('RIHS00') or not type_hash.startswith('RIHS'):
             type_hash = None  # let the writer read it from the installed type description
         request = adapt_request_to_offers(offers, depth=self.queue_depth)
-        self.writer_thread.items.put((None, name, type_name, offers, type_hash))
-        self.received[name] = 0
-        callback = functools.partial(self.message_callback, name)
-        self.recorded[name] = self.create_subscription(
-            message_type, name, callback, qos_to_rclpy(request), raw=True)
+        try:
+            self.recording.add_topic(name, type_name, message_type, offers, type_hash,
+                                     qos_to_rclpy(request))
+        except BagError as error:
+            self.get_logger().warning(f"topic '{name}' not recorded: {error}")
+            self._skipped.add(name)
+            return
         self.get_logger().info(
             f"subscribed to '{name}' [{type_name}] ({request.reliability}, {request.durability})")
 
-    def message_callback(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+    def times(self, info: dict[str, Any]) -> tuple[int, int, int | None]:
+        """(log time, publish time [ns], sequence) of a message from its rmw message info.
+
+        Log time is the receive time, or the node's sim time with use_sim_time (as rosbag2);
+        publish time the publisher's source timestamp; sequence the publisher's number.
+        """
         if self._use_sim_time:
             log_time = self.get_clock().now().nanoseconds
         else:
             log_time = info.get('received_timestamp') or time.time_ns()
-        sequence = info.get('publication_sequence_number')
-        self.writer_thread.items.put(
-            (topic, data, log_time, info.get('source_timestamp') or log_time, sequence))
-        self.received[topic] += 1
+        return (log_time, info.get('source_timestamp') or log_time,
+                info.get('publication_sequence_number'))
 
     # --- closing --------------------------------------------------------------------------------
 
@@ -276,37 +328,19 @@ class RecordNode(Node):
         if self._closed:
             return
         self._closed = True
-        for subscription in self.recorded.values():
-            try:
-                self.destroy_subscription(subscription)
-            except Exception:  # noqa: BLE001 - the context may already be shut down
-                pass
-        metadata = self.writer_thread.finish()
-        if self.writer_thread.failed:
+        metadata = self.recording.finish()
+        if self.recording.failed:
             self.get_logger().error(f'bag {self.bag_directory} is incomplete: '
-                                    f'{self.writer_thread.failed}')
+                                    f'{self.recording.failed}')
         self.get_logger().info(
             f'bag closed: {metadata.message_count} messages on '
             f'{len(metadata.topics_with_message_count)} topics in {self.bag_directory}')
 
-    def total_received(self) -> int:
-        return sum(self.received.values())
-
-
-def _drain(node: RecordNode, executor: SingleThreadedExecutor, timeout: float = 2.0) -> None:
-    """Take what the middleware already delivered, so a stop signal loses no message."""
-    deadline = time.monotonic() + timeout
-    idle_rounds = 0
-    while idle_rounds < 3 and time.monotonic() < deadline and node.context.ok():
-        before = node.total_received()
-        executor.spin_once(timeout_sec=0.05)
-        idle_rounds = idle_rounds + 1 if node.total_received() == before else 0
-
 
 def main(args: list[str] | None = None) -> None:
-    # rclpy's own SIGINT/SIGTERM handlers shut the context down at once, dropping what the
-    # middleware has delivered but the recorder has not taken yet; ours only ask the loop to stop,
-    # so the recorder drains, then closes the bag.
+    # rclpy's own SIGINT/SIGTERM handlers shut the context down at once, before the recorder can
+    # take what the middleware has delivered; ours only ask the loop to stop, then close_bag
+    # takes the rest and closes the bag.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for signal_number in (signal.SIGINT, signal.SIGTERM):
@@ -322,7 +356,6 @@ def main(args: list[str] | None = None) -> None:
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        _drain(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
