@@ -18,6 +18,10 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- recording and reports: mcap itself is pip-only (pinned in requirements.txt) -->
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- independent references in the simulator tests: solve_ivp, expm, forced_response -->
