@@ -94,7 +94,7 @@ def test_distance_integral_holds_while_the_wheels_saturate() -> None:
         law.compute(14.0, 0.0, 0.01)  # 280 m/s asked: saturated every step
     assert law.saturated
     # only the very first step integrated (nothing was saturated before it)
-    assert law._distance_pid.integral == pytest.approx(0.0375 * 0.01 * 14.0)
+    assert law.integral_terms[0] == pytest.approx(0.0375 * 0.01 * 14.0)
 
 
 def test_speed_cap_limits_only_the_common_speed() -> None:

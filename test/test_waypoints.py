@@ -13,7 +13,7 @@ import pytest
 
 from wmr_control.evaluation import run_goal, run_plan
 from wmr_control.gains import THESIS_GAINS
-from wmr_control.laws import LAW_NAMES, UnknownLawError
+from wmr_control.laws import LAW_NAMES, ControlLaw, UnknownLawError
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig, WaypointFollower, heading_error, wrap_angle
 
@@ -127,7 +127,7 @@ def test_governor_thresholds_differ_between_path_following_and_go_to_goal() -> N
     assert command.left == pytest.approx(-command.right) and command.right > 0.0  # turn in place
     alone = WaypointFollower('f3mpi', config)
     alone.set_goal(goal, (0.0, 0.0, 0.0))  # the thesis's go-to-goal: the law alone
-    law = alone.law.__class__(alone.law.spec, alone.law.config)
+    law = ControlLaw(alone.law.spec, alone.law.config)  # a fresh copy of the same law
     assert alone.step((0.0, 0.0, 0.0), 0.01).command == law.compute(10.0, heading, 0.01)
     behind = WaypointFollower('f3mpi', config)
     behind.set_goal((-1.0, 2.0), (0.0, 0.0, 0.0))  # 2.03 rad to the left: turn first

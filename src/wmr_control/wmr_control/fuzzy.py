@@ -35,6 +35,7 @@ __all__ = [
     'Trapezoid',
     'LinguisticVariable',
     'MamdaniController',
+    'WheelSpeeds',
     'evenly_spaced',
     'triangle',
 ]

@@ -166,6 +166,13 @@ class ControlLaw:
         self._held = False
 
     @property
+    def integral_terms(self) -> tuple[float, float]:
+        """(distance, heading) integral terms [m/s] (zero for laws without I)."""
+        if self._distance_pid is None or self._heading_pid is None:
+            return 0.0, 0.0
+        return self._distance_pid.integral, self._heading_pid.integral
+
+    @property
     def saturated(self) -> bool:
         """Whether the last command had to be scaled down to the wheel speed limit."""
         return self._limiter.saturated

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wmr_control.fuzzy import LinguisticVariable, MamdaniController, evenly_spaced
+from wmr_control.fuzzy import MamdaniController, evenly_spaced
 
 __all__ = [
     'RuleBase',
