@@ -217,6 +217,17 @@ def test_unstamped_messages_use_the_recorded_clock(tmp_path):
     check_mission_summary(summarize(read_mission(bag)))
 
 
+def test_tracking_error_is_measured_against_the_driven_waypoints(mission):
+    data = read_mission(mission)
+    data.plan = np.array([[1.0, 0.0], [9.0, 0.0]])  # e.g. a reference plan published later
+    summary = summarize(data)
+    assert summary['tracking_error']['max'] == pytest.approx(0.1)  # still the /waypoints
+    assert summary['plan_length'] == pytest.approx(8.0)
+    assert summary['waypoints_length'] == pytest.approx(14.0)
+    data.waypoints = None
+    assert summarize(data)['tracking_error']['mean'] > 1.0  # now against the plan
+
+
 def test_write_report_writes_summary_json_and_five_plots(mission, tmp_path):
     summary = write_report(mission, tmp_path / 'report')
     written = json.loads((tmp_path / 'report' / 'summary.json').read_text())

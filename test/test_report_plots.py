@@ -41,8 +41,8 @@ def test_figures_have_title_labels_with_units_and_legend(mission, draw):
 
 def test_trajectory_legend_names_what_is_drawn(mission):
     labels = [t.get_text() for t in trajectory_figure(mission).axes[0].get_legend().texts]
-    assert labels == ['obstacle (/map)', 'plan (/plan)', 'waypoints', 'robot (/odom)', 'start',
-                      'goal']
+    assert labels == ['obstacle (/map)', 'plan (/plan)', 'waypoints (driven plan)',
+                      'robot (/odom)', 'start', 'goal']
 
 
 def test_plots_are_written_as_non_trivial_pngs(mission, tmp_path):

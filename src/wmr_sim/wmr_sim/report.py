@@ -12,7 +12,8 @@ mission's time series and computes:
   nearest occupied cell (occupancy >= 50) of the last ``/map``, each cell a square of side
   ``resolution``; 0 inside a cell; null without a map;
 * ``tracking_error`` [m]: cross-track error, the distance from each ``/odom`` position to the
-  last ``/plan`` polyline (``/waypoints`` if there is no plan): mean, max, rms;
+  polyline of the last ``/waypoints`` (the path the controller was given to drive; the last
+  ``/plan`` when no waypoints were sent): mean, max, rms;
 * the controller's own ``distance_error`` [m] and ``heading_error`` [rad] statistics;
 * ``recovered``: what was read from a truncated bag (recorder killed), null for a complete one.
 
@@ -337,7 +338,8 @@ def _reach_time(data: MissionData) -> float | None:
 
 def summarize(data: MissionData) -> dict[str, Any]:
     """The summary.json content of a mission (see the module docstring for definitions)."""
-    reference = data.plan if data.plan is not None and len(data.plan) else data.waypoints
+    reference = data.waypoints if data.waypoints is not None and len(data.waypoints) \
+        else data.plan
     tracking = None
     if reference is not None and len(reference) and len(data.odom_xy):
         cross_track = point_polyline_distances(data.odom_xy, reference)
@@ -371,6 +373,8 @@ def summarize(data: MissionData) -> dict[str, Any]:
         'plan_length': polyline_length(data.plan) if data.plan is not None else None,
         'plan_poses': int(len(data.plan)) if data.plan is not None else 0,
         'waypoints': int(len(data.waypoints)) if data.waypoints is not None else 0,
+        'waypoints_length': polyline_length(data.waypoints) if data.waypoints is not None
+        else None,
         'min_clearance': min_clearance,
         'tracking_error': tracking,
         'distance_error': error_statistics(data.distance_error),

@@ -38,8 +38,8 @@ def _draw_paths(axes, data: MissionData) -> None:
         axes.plot(data.plan[:, 0], data.plan[:, 1], '--', color='tab:orange', lw=1.5,
                   label='plan (/plan)')
     if data.waypoints is not None and len(data.waypoints):
-        axes.plot(data.waypoints[:, 0], data.waypoints[:, 1], 'o', color='tab:green', ms=5,
-                  mfc='none', label='waypoints')
+        axes.plot(data.waypoints[:, 0], data.waypoints[:, 1], 'o:', color='tab:green', ms=5,
+                  lw=1.0, mfc='none', label='waypoints (driven plan)')
 
 
 def trajectory_figure(data: MissionData) -> Figure:
