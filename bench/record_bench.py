@@ -1,6 +1,6 @@
 """Recording benchmark: sustained zero-loss throughput, CPU share at mission rates, round trip.
 
-    python bench/record_bench.py            (after: source install/setup.bash)
+    python bench/record_bench.py [--quick]    (after: source install/setup.bash)
 
 Every node runs as its own process (wmr_sim.graph.NodeGraph) in a private ROS domain:
 
@@ -13,7 +13,8 @@ Every node runs as its own process (wmr_sim.graph.NodeGraph) in a private ROS do
 3. round trip: a 2 s recorded run replayed while recording again: how far the relative timing
    of the two bags differs (the 5 ms target).
 
-Timings on the shared 2-core development machine are pessimistic; re-measure on a quiet one.
+``--quick`` does 2 s runs at 5,000 msg/s only (what the test runs). Timings on the shared
+2-core development machine are pessimistic; re-measure on a quiet one.
 """
 
 from __future__ import annotations
@@ -214,8 +215,11 @@ def round_trip(graph, workdir: Path) -> dict:
             'max': float(deviation.max())}
 
 
-def main() -> int:
+def main(quick: bool = False) -> int:
     from wmr_sim.graph import NodeGraph
+
+    seconds = 2.0 if quick else 10.0
+    rates = (RATE_TARGET,) if quick else (RATE_TARGET, 2 * RATE_TARGET, 4 * RATE_TARGET)
 
     domain, _lock = lease_domain()
     with tempfile.TemporaryDirectory(prefix='record_bench_') as work, \
@@ -223,12 +227,12 @@ def main() -> int:
         workdir = Path(work)
         print(f'record_bench: ROS_DOMAIN_ID={domain}, {os.cpu_count()} cores, '
               f'load average {os.getloadavg()[0]:.1f}')
-        print('\n1. sustained Odometry throughput into record, 10 s (target >= 5000 msg/s, '
-              'zero loss)')
-        for rate in (RATE_TARGET, 2 * RATE_TARGET, 4 * RATE_TARGET):
+        print(f'\n1. sustained Odometry throughput into record, {seconds:g} s (target >= 5000 '
+              'msg/s for 10 s, zero loss)')
+        for rate in rates:
             mix = f'odom:{rate}'
-            base = run_case(graph, workdir, mix, 10.0, 'count')
-            rec = run_case(graph, workdir, mix, 10.0, 'record')
+            base = run_case(graph, workdir, mix, seconds, 'count')
+            rec = run_case(graph, workdir, mix, seconds, 'record')
             sent = sum(rec['published'].values())
             got = sum(rec['received'].values())
             print(f'  offered {rate} msg/s: recorded {got}/{sent} messages = '
@@ -236,9 +240,9 @@ def main() -> int:
                   f'{" (zero loss)" if rec["lost"] == 0 else ""}; recorder CPU '
                   f'{rec["cpu"] / rec["wall"]:.0%} of a core = {rec["cpu"] / base["cpu"]:.2f} x '
                   f'the bare subscriber ({base["cpu"] / base["wall"]:.0%}, lost {base["lost"]})')
-        print('\n2. mission rates (900 msg/s, 6 topics), 10 s')
-        base = run_case(graph, workdir, 'mission', 10.0, 'count')
-        rec = run_case(graph, workdir, 'mission', 10.0, 'record')
+        print(f'\n2. mission rates (900 msg/s, 6 topics), {seconds:g} s')
+        base = run_case(graph, workdir, 'mission', seconds, 'count')
+        rec = run_case(graph, workdir, 'mission', seconds, 'record')
         print(f'  recorder CPU share {rec["cpu"] / rec["wall"]:.1%} of one core '
               f'({rec["cpu"] / base["cpu"]:.2f} x the bare subscriber at '
               f'{base["cpu"] / base["wall"]:.1%}); lost {rec["lost"]} of '
@@ -258,9 +262,11 @@ if __name__ == '__main__':
                                                                         'count'])
     parser.add_argument('mix', nargs='?', default='mission')
     parser.add_argument('seconds', nargs='?', type=float, default=10.0)
+    parser.add_argument('--quick', action='store_true',
+                        help='2 s runs at 5,000 msg/s only (a smoke run, not the measurement)')
     arguments = parser.parse_args()
     if arguments.command == 'publish':
         sys.exit(publish_main(arguments.mix, arguments.seconds))
     if arguments.command == 'count':
         sys.exit(count_main(arguments.mix))
-    sys.exit(main())
+    sys.exit(main(quick=arguments.quick))

@@ -66,10 +66,9 @@ def test_round_trip_gives_the_same_payloads_in_the_same_order_and_timing(
     assert deviation.max() <= 10 * ROUND_TRIP_TIMING, shown
 
 
-@pytest.fixture
-def synthetic_bag(tmp_path):
+def write_odometry_bag(directory):
     """2 s of /odom at 50 Hz, /chatter at 5 Hz and a latched /map; no /clock."""
-    writer = BagWriter(tmp_path / 'synthetic')
+    writer = BagWriter(directory)
     writer.add_topic('/odom', 'nav_msgs/msg/Odometry', offered_qos_profiles=[QosProfile()])
     writer.add_topic('/chatter', 'std_msgs/msg/String', offered_qos_profiles=[QosProfile()])
     writer.add_topic('/map', 'nav_msgs/msg/OccupancyGrid', offered_qos_profiles=[QosProfile(
@@ -87,7 +86,12 @@ def synthetic_bag(tmp_path):
             writer.write('/chatter', serialize_message(String(data=str(i))),
                          start + i * 20_000_000 + 1)
     writer.close()
-    return tmp_path / 'synthetic'
+    return directory
+
+
+@pytest.fixture
+def synthetic_bag(tmp_path):
+    return write_odometry_bag(tmp_path / 'synthetic')
 
 
 class Collector:
