@@ -1,12 +1,13 @@
 """Recording benchmark: sustained zero-loss throughput, CPU share at mission rates, round trip.
 
-    python bench/record_bench.py [--quick]    (after: source install/setup.bash)
+    python bench/record_bench.py [--quick]      (after source install/setup.bash)
 
 Every node runs as its own process (wmr_sim.graph.NodeGraph) in a private ROS domain:
 
 1. throughput: a publisher sends nav_msgs/Odometry at 5,000 msg/s for 10 s (then 10,000 and
-   20,000 msg/s) to ``record``; the bag must hold every message (zero loss). The baseline, in the same run, is
-   a bare raw rclpy subscriber that only counts: the recorder's CPU is printed as a ratio to it.
+   20,000 msg/s) to ``record``; the bag must hold every message (zero loss). The baseline, in
+   the same run, is a bare raw rclpy subscriber that only counts: the recorder's CPU is printed
+   as a ratio to it.
 2. mission rates: the topic mix of a mission (clock 200 Hz, joint_states 400 Hz, wheel_cmd and
    controller/state 100 Hz, odom and wheel_speeds 50 Hz) for 10 s: the recorder's CPU share of
    one core, and the ratio to the bare subscriber.

@@ -170,6 +170,9 @@ def test_every_published_message_is_recorded_and_independent_readers_read_them(
     recorder = graph.start('wmr_sim', 'record', parameters={'output': str(bag)})
     published = published_counts(ros_probe, publisher)
     assert recorder.stop(timeout=20) == 0, recorder.output()  # SIGINT
+    from wmr_sim.bag import BagReader
+
+    assert BagReader(bag).recovered == []  # closed cleanly: footer, summary, metadata.yaml
     recorded = bag_counts(bag)
     for topic, count in published.items():
         assert recorded.get(topic) == count, (topic, recorded)

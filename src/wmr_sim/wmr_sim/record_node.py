@@ -184,7 +184,11 @@ class _RecordingThread(threading.Thread):
             self._take_all(name, message_type, handle)
             handle.destroy_when_not_in_use()
         with self.lock:
-            return self.writer.close()
+            try:
+                return self.writer.close()
+            except (BagError, OSError) as error:
+                self.failed = self.failed or f'closing the bag failed: {error}'
+                return None
 
 
 class RecordNode(Node):
@@ -332,6 +336,8 @@ class RecordNode(Node):
         if self.recording.failed:
             self.get_logger().error(f'bag {self.bag_directory} is incomplete: '
                                     f'{self.recording.failed}')
+        if metadata is None:
+            return
         self.get_logger().info(
             f'bag closed: {metadata.message_count} messages on '
             f'{len(metadata.topics_with_message_count)} topics in {self.bag_directory}')

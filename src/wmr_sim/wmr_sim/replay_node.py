@@ -201,12 +201,13 @@ class ReplayNode(Node):
 
     def _wait_for_subscribers(self) -> None:
         deadline = time.monotonic() + self.settings.wait_timeout
-        while time.monotonic() < deadline and not self.stop_requested.is_set():
+        while True:
             lonely = [t for t, p in self.publishers_by_topic.items()
                       if p.get_subscription_count() == 0]
             if not lonely:
                 return
-            time.sleep(0.05)
+            if time.monotonic() >= deadline or self.stop_requested.wait(0.05):
+                break
         self.get_logger().warning(f'playing although these topics have no subscriber: {lonely}')
 
     # --- playback -------------------------------------------------------------------------------
