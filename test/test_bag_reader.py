@@ -186,3 +186,17 @@ def test_decoding_a_payload_that_does_not_match_its_schema(tmp_path):
         reader.decode(message)
     with pytest.raises(BagError, match="no topic '/nope'"):
         reader.decoder('/nope')
+
+
+def test_module_demo_describes_a_bag_and_rejects_bad_input(bag, tmp_path):
+    import subprocess
+    import sys
+
+    run = [sys.executable, '-m', 'wmr_sim.bag.reader']
+    completed = subprocess.run(run + [str(bag)], capture_output=True, text=True, timeout=60)
+    assert completed.returncode == 0, completed.stderr
+    assert '/odom [nav_msgs/msg/Odometry] 60 messages' in completed.stdout
+    completed = subprocess.run(run + [str(tmp_path / 'none')], capture_output=True, text=True,
+                               timeout=60)
+    assert completed.returncode == 1 and 'no such bag directory' in completed.stderr
+    assert 'Traceback' not in completed.stderr

@@ -280,6 +280,16 @@ def test_sigkill_leaves_complete_chunks_that_reader_replay_and_report_recover(
     assert summary['message_counts'] == {'/odom': recovery.messages}
 
 
+def test_default_output_is_runs_timestamp_bag_in_the_working_directory(graph, ros_probe,
+                                                                       tmp_path):
+    recorder = graph.start('wmr_sim', 'record', cwd=tmp_path)
+    wait_for_output(ros_probe, recorder, 'recording to')
+    assert recorder.stop(timeout=20) == 0, recorder.output()
+    (bag,) = (tmp_path / 'runs').glob('*/bag')
+    assert re.fullmatch(r'\d{4}-\d\d-\d\d_\d\d-\d\d-\d\d', bag.parent.name)
+    assert (bag / 'bag_0.mcap').exists() and (bag / 'metadata.yaml').exists()
+
+
 @pytest.mark.parametrize('parameters, message', [
     ({'exclude': '('}, "exclude '(' is not a valid regular expression"),
     ({'compression': 'lz5'}, "compression 'lz5' is not one of"),

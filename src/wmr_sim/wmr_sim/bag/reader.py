@@ -494,3 +494,15 @@ def _check_ros2_channels(storage: _StorageFile) -> None:
         if channel.message_encoding != 'cdr':
             raise BagFormatError(f"{storage.path}: topic '{channel.topic}' has message encoding "
                                  f"'{channel.message_encoding}', not cdr (not a ROS 2 bag)")
+
+
+if __name__ == '__main__':
+    # python -m wmr_sim.bag.reader BAG: what the bag holds, like `ros2 bag info`
+    import sys
+
+    if len(sys.argv) != 2:
+        sys.exit('usage: python -m wmr_sim.bag.reader BAG_DIRECTORY_OR_MCAP')
+    try:
+        print(BagReader(sys.argv[1]).describe())
+    except BagError as error:
+        sys.exit(f'error: {error}')
