@@ -1,7 +1,7 @@
 # wmr workspace: `make run` and `make test` do all set-up on a fresh machine.
 #
 #   make build   create .venv, install the pinned wheels, colcon build (only what changed)
-#   make run     build, then run the default mission
+#   make run     build, then run the default mission (scripts/mission.py; RUN_ARGS=... passes options)
 #   make test    build, then run every test under test/
 #   make bench   build, then run the benchmarks under bench/
 #   make clean   remove build outputs (keeps .venv)
@@ -45,7 +45,7 @@ $(BUILD_STAMP): $(DEPS_STAMP) $(SRC_FILES) scripts/venv_local_setup.sh
 	@touch $@
 
 run: $(BUILD_STAMP)
-	$(WMR_ENV) && python scripts/smoke_demo.py $(RUN_ARGS)
+	$(WMR_ENV) && python scripts/mission.py $(RUN_ARGS)
 
 test: $(BUILD_STAMP)
 	$(WMR_ENV) && scripts/run_pytest.sh test $(PYTEST_ARGS)

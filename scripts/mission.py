@@ -35,7 +35,7 @@ from typing import Any
 import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue, SetParametersResult
 from rcl_interfaces.srv import SetParameters
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -98,6 +98,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error('--time-limit must be a positive number')
     if args.map is not None and not Path(args.map).is_file():
         parser.error(f'--map {args.map}: no such file')
+    if args.out is not None and (Path(args.out) / 'bag').exists():
+        parser.error(f'--out {args.out}: it already holds a run (bag/); choose a new directory')
     # NaN/inf goals are deliberately passed through: the planner rejects them with its error code.
     return args
 
@@ -137,8 +139,10 @@ def node_specs(args: argparse.Namespace, out: Path) -> list[dict[str, Any]]:
     x, y = args.start
     goal_bearing = math.atan2(args.goal[1] - y, args.goal[0] - x)
     return [
+        # like `ros2 bag record` without --use-sim-time: log times are receive (wall) times;
+        # the report maps them to sim time through the recorded /clock
         dict(package='wmr_sim', executable='record', name='record',
-             parameters=dict(sim, output=str(out / 'bag'))),
+             parameters={'output': str(out / 'bag')}),
         dict(package='wmr_sim', executable='motor', name='motor_left',
              parameters=dict(sim, side='left')),
         dict(package='wmr_sim', executable='motor', name='motor_right',
@@ -146,7 +150,10 @@ def node_specs(args: argparse.Namespace, out: Path) -> list[dict[str, Any]]:
         dict(package='wmr_sim', executable='robot', name='robot',
              parameters={'x': x, 'y': y,
                          'theta': goal_bearing if math.isfinite(goal_bearing) else 0.0,
-                         'real_time_factor': args.real_time_factor}),
+                         'real_time_factor': args.real_time_factor,
+                         # the pose at every 10 ms tick for the 100 Hz controller, as in
+                         # the batch simulator; sim time held until the plan is in place
+                         'publish_rate': 100.0, 'paused': True}),
         dict(package='wmr_control', executable='controller', name='controller', parameters=sim),
         dict(package='wmr_planner', executable='planner', name='planner', parameters=planner),
     ]
@@ -183,6 +190,7 @@ class MissionMonitor(Node):
         self.create_subscription(ControllerState, '/controller/state', self.state_callback, 10)
         self.plan_client = self.create_client(PlanPath, '/plan_path')
         self.parameter_client = self.create_client(SetParameters, '/controller/set_parameters')
+        self.robot_client = self.create_client(SetParameters, '/robot/set_parameters')
 
     def clock_callback(self, message: Clock) -> None:
         self.sim_time = _seconds(message.clock)
@@ -216,7 +224,8 @@ class MissionMonitor(Node):
             visible = {name for name, _ns in self.get_node_names_and_namespaces()}
             missing = [name for name in names if name not in visible]
             ready = (not missing and self.plan_client.service_is_ready()
-                     and self.parameter_client.service_is_ready() and self.sim_time is not None)
+                     and self.parameter_client.service_is_ready()
+                     and self.robot_client.service_is_ready() and self.sim_time is not None)
             if ready:
                 self.progress(f'graph up: {len(names)} nodes as separate processes '
                               f'({", ".join(f"{n} pid {processes[n].pid}" for n in names)})')
@@ -237,15 +246,45 @@ class MissionMonitor(Node):
             rclpy.spin_once(self, timeout_sec=0.05)
         return future.result()
 
+    def set_parameter(self, client, node: str, parameter: Parameter) -> SetParametersResult:
+        """Set one parameter as `ros2 param set` would; return the node's verdict."""
+        request = SetParameters.Request(parameters=[parameter])
+        return self.call(client, request, 30.0, f'setting {node} {parameter.name}').results[0]
+
     def set_law(self, law: str) -> None:
-        """Set the controller's `law` parameter as `ros2 param set` would; fail with its reason."""
-        request = SetParameters.Request()
-        request.parameters = [Parameter(name='law', value=ParameterValue(
-            type=ParameterType.PARAMETER_STRING, string_value=law))]
-        result = self.call(self.parameter_client, request, 30.0, 'setting the law').results[0]
+        """Set the controller's `law`; an unknown name fails with the controller's reason."""
+        result = self.set_parameter(self.parameter_client, 'controller', Parameter(
+            name='law', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                             string_value=law)))
         if not result.successful:
             raise MissionError(EXIT_LAW, f"the controller rejected law '{law}': {result.reason}")
         self.progress(f'controller law set to {law}')
+
+    def wait_for_subscribers(self, expected: dict[str, int], timeout: float) -> None:
+        """Wait until each topic has at least the expected number of subscribers.
+
+        The robot holds sim time until then, so no node misses the first messages of the run
+        to discovery (volatile topics are not re-sent) and the recording starts at t = 0.
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            short = {topic: (self.count_subscribers(topic), count)
+                     for topic, count in expected.items()
+                     if self.count_subscribers(topic) < count}
+            if not short:
+                return
+            if time.monotonic() > deadline:
+                raise MissionError(EXIT_GRAPH, 'subscriptions not matched in time: ' + ', '.join(
+                    f'{topic} {have}/{want}' for topic, (have, want) in short.items()))
+            self.spin_for(0.05)
+
+    def unpause(self) -> None:
+        """Let sim time run: the robot starts paused so that nothing moves before the plan."""
+        result = self.set_parameter(self.robot_client, 'robot', Parameter(
+            name='paused', value=ParameterValue(type=ParameterType.PARAMETER_BOOL,
+                                                bool_value=False)))
+        if not result.successful:
+            raise MissionError(EXIT_GRAPH, f'the robot refused to unpause: {result.reason}')
 
     def plan(self, args: argparse.Namespace, send_waypoints: bool,
              planner_id: str | None = None) -> Plan:
@@ -351,6 +390,11 @@ def main(argv: list[str] | None = None) -> int:
                  f'{plan.planning_time * 1000:.1f} ms')
         reference = monitor.plan(args, send_waypoints=False, planner_id='astar')
         summary['optimal_length'] = reference.raw_length
+        monitor.wait_for_subscribers(
+            {'/clock': 5, '/odom': 4, '/wheel_cmd': 3, '/joint_states': 2, '/waypoints': 2,
+             '/controller/state': 2}, timeout=30.0)
+        monitor.spin_for(0.2)  # the latched plan reaches the controller
+        monitor.unpause()
 
         reach = monitor.drive(processes, time_limit=args.time_limit)
         summary['reached'] = reach is not None
@@ -387,11 +431,15 @@ def main(argv: list[str] | None = None) -> int:
 
     bag = out / 'bag'
     if (bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap')):
-        try:
-            from wmr_sim.report import ReportError, write_report
+        from wmr_sim.bag import BagError
+        from wmr_sim.report import read_mission, summarize, write_report
 
-            report = write_report(bag, out / 'plots', plots=not args.no_plots)
-        except ReportError as error:
+        try:
+            if args.no_plots:
+                report = summarize(read_mission(bag))
+            else:
+                report = write_report(bag, out / 'plots')
+        except BagError as error:
             progress(f'report failed: {error}')
         else:
             if report.get('reach_time') is not None:

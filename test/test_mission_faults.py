@@ -109,7 +109,7 @@ def start_graph(graph, *, recorder_output: Path | None = None) -> dict:
     processes = {}
     if recorder_output is not None:
         processes['record'] = graph.start('wmr_sim', 'record', name='record',
-                                          parameters=dict(sim, output=str(recorder_output)))
+                                          parameters={'output': str(recorder_output)})
     processes['motor_left'] = graph.start('wmr_sim', 'motor', name='motor_left',
                                           parameters=dict(sim, side='left'))
     processes['motor_right'] = graph.start('wmr_sim', 'motor', name='motor_right',
@@ -204,7 +204,9 @@ def test_recorder_interrupted_mid_run_leaves_a_complete_bag(graph, ros_probe, tm
     info = metadata['rosbag2_bagfile_information']
     recorded = {t['topic_metadata']['name']: t['message_count']
                 for t in info['topics_with_message_count']}
-    assert recorded == counts, 'metadata.yaml disagrees with the messages in the file'
+    # a discovered topic that carried no message is listed with count 0, as rosbag2 does
+    assert {k: v for k, v in recorded.items() if v} == counts, \
+        'metadata.yaml disagrees with the messages in the file'
     assert info['message_count'] == sum(counts.values()) == len(messages)
     for topic in ('/odom', '/clock', '/wheel_cmd', '/controller/state', '/waypoints', '/map'):
         assert counts.get(topic, 0) >= 1, f'{topic} missing from the bag'
