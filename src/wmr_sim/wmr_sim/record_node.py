@@ -214,7 +214,9 @@ class RecordNode(Node):
         self._use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self._started = True
         period = float(self.get_parameter('discovery_period').value)
-        # discovery runs on the steady clock: with use_sim_time it must run before /clock
+        # Discovery runs on the steady clock and starts at once, also with use_sim_time: rosbag2
+        # waits for /clock first, but the simulator holds sim time until every subscription of
+        # the graph is matched, the recorder's included.
         self.discovery_timer = self.create_timer(
             period, self.discovery_callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording to {writer.path}')
@@ -272,8 +274,6 @@ class RecordNode(Node):
         if self._pending_selection is not None:
             self._pending_selection = None
             self.selection = self._selection()
-        if self._use_sim_time and self.get_clock().now().nanoseconds == 0:
-            return  # rosbag2 waits for /clock before subscribing when on sim time
         for name, types in self.get_topic_names_and_types():
             if name in self.recording.received or name in self._skipped:
                 continue
