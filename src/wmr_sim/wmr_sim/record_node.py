@@ -32,9 +32,9 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
-from rclpy.parameter import Parameter
 
 from .bag import BagError, BagWriter, adapt_request_to_offers
 from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
