@@ -382,14 +382,15 @@ def main(argv: list[str] | None = None) -> int:
         monitor.wait_for_graph([spec['name'] for spec in specs], processes, timeout=60.0)
 
         monitor.set_law(args.law)
+        # the A* reference first, so that the last /plan in the bag is the plan driven
+        reference = monitor.plan(args, send_waypoints=False, planner_id='astar')
+        summary['optimal_length'] = reference.raw_length
         plan = monitor.plan(args, send_waypoints=True)
         summary.update(plan_length=plan.length, raw_length=plan.raw_length,
                        planning_time=plan.planning_time)
         progress(f'plan ({args.planner}): {len(plan.poses)} waypoints, {plan.length:.2f} m as '
-                 f'driven, {plan.raw_length:.2f} m on the grid, planned in '
-                 f'{plan.planning_time * 1000:.1f} ms')
-        reference = monitor.plan(args, send_waypoints=False, planner_id='astar')
-        summary['optimal_length'] = reference.raw_length
+                 f'driven, {plan.raw_length:.2f} m on the grid (8-connected optimum '
+                 f'{reference.raw_length:.2f} m), planned in {plan.planning_time * 1000:.1f} ms')
         monitor.wait_for_subscribers(
             {'/clock': 5, '/odom': 4, '/wheel_cmd': 3, '/joint_states': 2, '/waypoints': 2,
              '/controller/state': 2}, timeout=30.0)
