@@ -1,0 +1,127 @@
+"""Every command in README.md is run by a test or by CI, and the mission's options are real.
+
+Most README sections are exercised by the tests of their packages, which read their commands
+from the README text; this module keeps the list complete (a new command without a test
+fails here) and runs the commands no other test runs.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO_ROOT
+
+README = (REPO_ROOT / 'README.md').read_text()
+
+# README command -> the test (file::function) or CI step that runs it
+COVERED = {
+    'make run': 'test_make_run.py::test_make_run_completes_the_default_mission',
+    'make test': 'CI: .ci/run',
+    'source install/setup.bash': 'every test: make test runs pytest in that environment',
+    'install/wmr_planner/lib/wmr_planner/planner --ros-args -p use_sim_time:=false':
+        'test_readme_commands.py::test_planner_by_hand_serves_plan_path',
+    # no ros2 CLI here: the layout `ros2 run` resolves is checked instead
+    'ros2 run wmr_planner planner': 'test_workspace.py::test_ros2_run_layout',
+    'install/wmr_sim/lib/wmr_sim/motor --ros-args --params-file install/wmr_sim/share/wmr_sim/'
+    'config/thesis_robot.yaml -r __node:=motor_left -p side:=left -p use_sim_time:=true':
+        'test_sim_graph.py::test_readme_commands_start_the_simulated_robot',
+    'install/wmr_sim/lib/wmr_sim/motor --ros-args --params-file install/wmr_sim/share/wmr_sim/'
+    'config/thesis_robot.yaml -r __node:=motor_right -p side:=right -p use_sim_time:=true':
+        'test_sim_graph.py::test_readme_commands_start_the_simulated_robot',
+    'install/wmr_sim/lib/wmr_sim/robot --ros-args --params-file install/wmr_sim/share/wmr_sim/'
+    'config/thesis_robot.yaml -p real_time_factor:=2.0':
+        'test_sim_graph.py::test_readme_commands_start_the_simulated_robot',
+    'install/wmr_control/lib/wmr_control/controller --ros-args -p use_sim_time:=true '
+    '-p law:=f5mpid':
+        'test_readme_control.py::test_controller_command_starts_the_node_with_that_law',
+    'python scripts/reproduce_thesis.py controllers --json controller_runs.json '
+    '--plots controller_plots':
+        'test_readme_control.py::test_reproduction_command_and_table_match_the_code',
+    'python scripts/reproduce_thesis.py planner --json planner_runs.json --plots planner_plots':
+        'test_readme_commands.py::test_planner_reproduction_command_as_written',
+    "install/wmr_sim/lib/wmr_sim/record --ros-args -p output:=runs/demo/bag "
+    "-p exclude:='^/(rosout|parameter_events)$'":
+        'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
+    'install/wmr_sim/lib/wmr_sim/replay --ros-args -p bag:=runs/demo/bag -p rate:=2.0':
+        'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
+    'python scripts/report.py runs/demo/bag --out runs/demo/report':
+        'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
+}
+
+
+def readme_commands() -> list[str]:
+    return [line.strip() for block in re.findall(r'```bash\n(.*?)```', README, flags=re.DOTALL)
+            for line in block.splitlines() if line.strip() and not line.startswith('#')]
+
+
+def test_every_readme_command_is_run_somewhere() -> None:
+    commands = readme_commands()
+    assert set(commands) == set(COVERED), (
+        f'not covered: {sorted(set(commands) - set(COVERED))}; '
+        f'no longer in the README: {sorted(set(COVERED) - set(commands))}')
+    for where in set(COVERED.values()):
+        if '::' not in where:
+            continue
+        file, function = where.split('::')
+        assert re.search(rf'^def {function}\(', (REPO_ROOT / 'test' / file).read_text(),
+                         flags=re.MULTILINE), f'{where} does not exist'
+    ci = (REPO_ROOT / '.ci' / 'run').read_text()
+    assert re.search(r'^make test\b', ci, flags=re.MULTILINE)
+
+
+def test_readme_benchmark_commands_are_what_make_bench_runs() -> None:
+    """`python bench/<x>_bench.py` in the README: make bench (run by CI) runs each of them."""
+    named = set(re.findall(r'`python (bench/\w+_bench\.py)`', README))
+    present = {f'bench/{path.name}' for path in (REPO_ROOT / 'bench').glob('*_bench.py')}
+    assert named == present
+    makefile = (REPO_ROOT / 'Makefile').read_text()
+    assert 'for b in bench/*_bench.py' in makefile
+    assert re.search(r'^make bench\b', (REPO_ROOT / '.ci' / 'run').read_text(),
+                     flags=re.MULTILINE)
+
+
+def test_planner_by_hand_serves_plan_path(graph, ros_probe) -> None:
+    from wmr_msgs.srv import PlanPath
+
+    command = next(c for c in readme_commands() if c.startswith('install/wmr_planner/'))
+    graph.start_command(shlex.split(command), label='readme-planner', cwd=REPO_ROOT)
+    client = ros_probe.node.create_client(PlanPath, 'plan_path')
+    request = PlanPath.Request(use_start=True)
+    request.start.pose.position.x = request.start.pose.position.y = 1.0
+    request.goal.pose.position.x = request.goal.pose.position.y = 20.0
+    response = ros_probe.call(client, request, timeout=120.0)
+    assert response.error_code == PlanPath.Response.NONE, response.error_msg
+    assert response.raw_length >= response.length >= 19 * 2 ** 0.5
+
+
+def test_planner_reproduction_command_as_written(tmp_path) -> None:
+    command = next(c for c in readme_commands() if 'reproduce_thesis.py planner' in c)
+    args = shlex.split(command)
+    assert args[0] == 'python'
+    done = subprocess.run([sys.executable, str(REPO_ROOT / args[1]), *args[2:]], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / 'planner_runs.json').stat().st_size > 1000
+    assert len(list((tmp_path / 'planner_plots').glob('*.png'))) >= 10
+
+
+def _mission_options_table() -> list[str]:
+    section = README[README.index('## The mission (`make run`)'):]
+    section = section[:section.index('\n## ', 1)]
+    return re.findall(r'`(--[a-z-]+)', section)
+
+
+@pytest.fixture(scope='module')
+def mission_help() -> str:
+    return subprocess.run([sys.executable, str(REPO_ROOT / 'scripts' / 'mission.py'), '--help'],
+                          capture_output=True, text=True, timeout=60, check=True).stdout
+
+
+@pytest.mark.parametrize('option', sorted(set(_mission_options_table())))
+def test_mission_options_in_the_readme_exist(option: str, mission_help: str) -> None:
+    assert re.search(rf'(^|\s){re.escape(option)}\b', mission_help), option
