@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO_ROOT
+from test_astar import networkx_grid
 from wmr_control.laws import LAW_NAMES
 from wmr_planner.config import DEFAULT_ROBOT_RADIUS
 from wmr_planner.grid import PlanningGrid
@@ -42,21 +43,7 @@ def run_mission(domain: int, out: Path, *args: str, timeout: float = 240.0):
 
 def reachable(grid: PlanningGrid, start: tuple[float, float], goal: tuple[float, float]) -> bool:
     """Independent check: networkx connectivity over free cells, 8-connected, no corner cutting."""
-    blocked = np.asarray(grid.blocked)
-    height, width = blocked.shape
-    graph = nx.Graph()
-    for iy in range(height):
-        for ix in range(width):
-            if blocked[iy, ix]:
-                continue
-            graph.add_node((ix, iy))
-            for dx, dy in ((1, 0), (0, 1), (1, 1), (-1, 1)):
-                jx, jy = ix + dx, iy + dy
-                if not (0 <= jx < width and 0 <= jy < height) or blocked[jy, jx]:
-                    continue
-                if dx and dy and (blocked[iy, jx] or blocked[jy, ix]):
-                    continue
-                graph.add_edge((ix, iy), (jx, jy))
+    graph = networkx_grid(np.asarray(grid.blocked))
     a, b = grid.world_to_cell(*start), grid.world_to_cell(*goal)
     return a in graph and b in graph and nx.has_path(graph, a, b)
 

@@ -4,15 +4,20 @@
 - planner killed and restarted: the controller keeps its waypoints, new plans are served;
 - recorder interrupted mid-run: the bag is complete up to that point.
 
-Bad requests through the mission (goal in an obstacle, outside the map, unreachable, NaN,
-unknown law) are in test_mission.py. Assertions are on sim time and poses, never on wall
+The mission runner itself stops every node on Ctrl-C, when a node crashes and when it is
+killed. Bad requests through the mission (goal in an obstacle, outside the map, unreachable,
+NaN, unknown law) are in test_mission.py. Assertions are on sim time and poses, never on wall
 time; wall-clock timeouts are generous upper bounds for a loaded 2-core machine.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
 import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -24,9 +29,11 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from conftest import REPO_ROOT
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
 
+MISSION = REPO_ROOT / 'scripts' / 'mission.py'
 TIMEOUT = 180.0  # [s] wall
 CMD_TIMEOUT = 0.5  # [s] sim, the motors' default cmd_timeout
 START, GOAL = (1.0, 1.0), (20.0, 20.0)
@@ -215,3 +222,70 @@ def test_recorder_interrupted_mid_run_leaves_a_complete_bag(graph, ros_probe, tm
     # and the graph carries on without the recorder
     ros_probe.wait_for(mission.goal_reached, TIMEOUT, 'the goal after the recorder stopped')
     assert mission.sim_time > stopped_at
+
+
+# --- the mission runner leaves no process behind --------------------------------------------
+
+def _start_mission(ros_domain: int, out: Path) -> tuple[subprocess.Popen, dict[str, int]]:
+    """Start scripts/mission.py driving slowly; return it and its nodes' pids once driving."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    mission = subprocess.Popen(
+        [sys.executable, str(MISSION), '--out', str(out), '--real-time-factor', '1',
+         '--no-plots'], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    pids: dict[str, int] = {}
+    lines = []
+    deadline = time.monotonic() + TIMEOUT
+    for line in mission.stdout:
+        lines.append(line)
+        if 'graph up:' in line:
+            pids = {name: int(pid) for name, pid in re.findall(r'(\w+) pid (\d+)', line)}
+        if 'driving:' in line or time.monotonic() > deadline:
+            break
+    assert len(pids) == 6, ''.join(lines)
+    return mission, pids
+
+
+def _running(pid: int) -> bool:
+    """True while the process exists and is not a zombie."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+    return state not in ('Z', 'X')
+
+
+def _wait_gone(pids: dict[str, int], timeout: float = 30.0) -> list[str]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        left = [name for name, pid in pids.items() if _running(pid)]
+        if not left:
+            return []
+        time.sleep(0.1)
+    return left
+
+
+def test_ctrl_c_stops_the_mission_and_every_node(ros_domain: int, tmp_path: Path) -> None:
+    mission, pids = _start_mission(ros_domain, tmp_path / 'run')
+    mission.send_signal(signal.SIGINT)
+    output = mission.communicate(timeout=TIMEOUT)[0]
+    assert mission.returncode == 130, output
+    assert 'interrupted (SIGINT)' in output and 'Traceback' not in output
+    assert _wait_gone(pids) == []
+    # the bag was closed cleanly on the way out
+    assert (tmp_path / 'run' / 'bag' / 'metadata.yaml').is_file()
+
+
+def test_a_crashed_node_ends_the_mission_cleanly(ros_domain: int, tmp_path: Path) -> None:
+    mission, pids = _start_mission(ros_domain, tmp_path / 'run')
+    os.kill(pids['motor_left'], signal.SIGKILL)
+    output = mission.communicate(timeout=TIMEOUT)[0]
+    assert mission.returncode == 6, output
+    assert 'node motor_left exited with code -9' in output
+    assert _wait_gone(pids) == []
+
+
+def test_killing_the_mission_runner_leaves_no_orphans(ros_domain: int, tmp_path: Path) -> None:
+    mission, pids = _start_mission(ros_domain, tmp_path / 'run')
+    mission.kill()  # SIGKILL: no clean-up code runs; the kernel signals the children
+    mission.wait(timeout=TIMEOUT)
+    assert _wait_gone(pids) == []
