@@ -170,3 +170,14 @@ def test_selecting_no_recorded_topic_is_an_error(graph, ros_probe, synthetic_bag
     assert replay.returncode == 1
     assert "topic '/nothing' is not in" in replay.output()
     assert 'nothing to play' in replay.output() and 'Traceback' not in replay.output()
+
+
+def test_a_start_offset_beyond_the_end_is_an_error(graph, ros_probe, synthetic_bag):
+    # with loop, playing only the latched state again and again would never end
+    replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(synthetic_bag),
+                                                          'start_offset': 2.5, 'loop': True})
+    ros_probe.wait_for(lambda: not replay.alive(), 60.0, 'replay to exit')
+    assert replay.returncode == 1
+    assert 'start_offset 2.5 s is beyond the end of' in replay.output()
+    assert 'its messages span 1.980 s' in replay.output()
+    assert 'Traceback' not in replay.output()

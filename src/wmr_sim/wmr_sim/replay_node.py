@@ -73,6 +73,16 @@ def _validate(name: str, value: Any) -> str | None:
     return None
 
 
+def _check_start_offset(reader: BagReader, start_offset: float) -> None:
+    """BagError unless ``start_offset`` [s] leaves something of the bag to play."""
+    if reader.start_time is None or start_offset == 0.0:
+        return
+    duration = (reader.end_time - reader.start_time) / 1e9  # [s]
+    if start_offset > duration:
+        raise BagError(f'start_offset {start_offset:g} s is beyond the end of {reader.path} '
+                       f'(its messages span {duration:.3f} s)')
+
+
 def schedule(messages: Iterator[BagMessage], first_log_time: int, rate: float,
              wall_start: float) -> Iterator[tuple[float, BagMessage]]:
     """``(wall time [s] to publish at, message)``: recorded log-time spacing divided by rate."""
@@ -104,6 +114,7 @@ class ReplayNode(Node):
         self.reader = BagReader(self.settings.bag)
         for recovery in self.reader.recovered:
             self.get_logger().warning(recovery.describe())
+        _check_start_offset(self.reader, self.settings.start_offset)
         self.publishers_by_topic = self._create_publishers()
         self.clock_publisher = None
         if self.settings.publish_clock and CLOCK_TOPIC not in self.publishers_by_topic:
