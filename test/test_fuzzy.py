@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import skfuzzy
+from skfuzzy import control as skfuzzy_control
 
 from wmr_control.fuzzy import (LinguisticVariable, MamdaniController, Trapezoid,
                                evenly_spaced, triangle)
@@ -43,11 +44,66 @@ def _skfuzzy_mamdani(controller: MamdaniController, base: RuleBase, distance: np
     return crisp['left'], crisp['right']
 
 
+def _skfuzzy_control_system(controller: MamdaniController,
+                            base: RuleBase) -> skfuzzy_control.ControlSystemSimulation:
+    """The same MFs and rules as a skfuzzy ``ControlSystem``: skfuzzy's own Mamdani machinery.
+
+    Every variable lives on a 1001-point universe; skfuzzy fuzzifies an input by
+    interpolating the sampled terms, ANDs with min, clips and max-aggregates the output
+    terms and takes the centroid.
+    """
+    def variable(kind, label, linguistic):
+        universe = np.linspace(linguistic.low, linguistic.high, UNIVERSE_POINTS)
+        made = kind(universe, label)
+        for term, mf in linguistic.terms:
+            made[term] = skfuzzy.trimf(universe, [mf.a, mf.b, mf.d])
+        return made
+
+    distance = variable(skfuzzy_control.Antecedent, 'distance', controller.distance)
+    heading = variable(skfuzzy_control.Antecedent, 'heading', controller.heading)
+    right = variable(skfuzzy_control.Consequent, 'right', controller.speed)
+    left = variable(skfuzzy_control.Consequent, 'left', controller.speed)
+    rules = [skfuzzy_control.Rule(heading[h] & distance[d],
+                                  (right[base.right[i][j]], left[base.left[i][j]]))
+             for i, h in enumerate(base.heading_terms)
+             for j, d in enumerate(base.distance_terms)]
+    return skfuzzy_control.ControlSystemSimulation(skfuzzy_control.ControlSystem(rules))
+
+
+@pytest.mark.parametrize('base,distance_max,seed', [(F3M, 14.0, 1), (F5M, 32.0, 2),
+                                                    (F7M, 63.0, 3)],
+                         ids=['F3M', 'F5M', 'F7M'])
+@pytest.mark.filterwarnings('ignore:Passing more than 2 positional arguments:DeprecationWarning')
+def test_engine_equals_skfuzzy_control_system_with_array_inputs(
+        base: RuleBase, distance_max: float, seed: int) -> None:
+    """1,000 random inputs through skfuzzy's ControlSystemSimulation in one array call.
+
+    The inputs are random points of the 1001-point input universes: there skfuzzy's
+    sampled terms are exact. Between them skfuzzy interpolates linearly, which cuts the
+    peaks of F7M's terms (peaks at sixths of the universe, not on the grid) by up to
+    0.3 %, a skfuzzy discretisation error of up to 2e-3 m/s; the test below covers
+    arbitrary inputs with skfuzzy's exact ``trimf``.
+    """
+    controller = build_controller(base, distance_max)
+    rng = np.random.default_rng(seed)
+    distance = np.linspace(0.0, distance_max, UNIVERSE_POINTS)[
+        rng.integers(0, UNIVERSE_POINTS, SAMPLES)]
+    heading = np.linspace(-1.0, 1.0, UNIVERSE_POINTS)[rng.integers(0, UNIVERSE_POINTS, SAMPLES)]
+    simulation = _skfuzzy_control_system(controller, base)
+    simulation.input['distance'] = distance
+    simulation.input['heading'] = heading
+    simulation.compute()
+    left, right = controller.infer_batch(distance, heading)
+    assert np.max(np.abs(left - simulation.output['left'])) < 1e-3
+    assert np.max(np.abs(right - simulation.output['right'])) < 1e-3
+
+
 @pytest.mark.parametrize('base,distance_max,seed', [(F3M, 14.0, 1), (F5M, 32.0, 2),
                                                     (F7M, 63.0, 3)],
                          ids=['F3M', 'F5M', 'F7M'])
 def test_engine_equals_skfuzzy_on_random_inputs(base: RuleBase, distance_max: float,
                                                 seed: int) -> None:
+    """1,000 arbitrary inputs, fuzzified with skfuzzy's trimf on the input arrays."""
     controller = build_controller(base, distance_max)
     rng = np.random.default_rng(seed)
     distance = rng.uniform(0.0, distance_max, SAMPLES)
