@@ -29,21 +29,29 @@ DISTANCE_MAX = 32.0  # [m] the 30x10y universe
 
 
 def _rate(function, budget: float, minimum: int = 3) -> float:
-    """Calls per second of ``function()`` over about ``budget`` seconds (best of 3 chunks)."""
-    calls, chunk = 0, 1
-    started = time.perf_counter()
-    while time.perf_counter() - started < budget / 10 or calls < minimum:
+    """Calls per second of ``function()``: the best of short timed chunks over ``budget`` s.
+
+    A chunk is sized to take about ``budget / 50`` seconds; the fastest chunk is the
+    rate. Many short chunks keep the figure stable on a shared machine, where a long
+    window is almost always cut by other processes.
+    """
+    chunk = 1
+    while True:
+        begin = time.perf_counter()
         for _ in range(chunk):
             function()
-        calls += chunk
+        elapsed = time.perf_counter() - begin
+        if elapsed >= budget / 50:
+            break
         chunk *= 2
-    chunk = max(1, calls // 2)
-    best = 0.0
-    for _ in range(3):
+    best = chunk / elapsed
+    started, rounds = time.perf_counter(), 1
+    while time.perf_counter() - started < budget or rounds < minimum:
         begin = time.perf_counter()
         for _ in range(chunk):
             function()
         best = max(best, chunk / (time.perf_counter() - begin))
+        rounds += 1
     return best
 
 
