@@ -136,6 +136,24 @@ def test_a_corrupt_chunk_stops_recovery_there(bag, tmp_path):
     assert f'corrupt CHUNK record at byte {chunks[4][0]}' in recovery.reason
 
 
+def test_a_closed_file_is_read_through_its_index_and_a_corrupt_chunk_is_an_error(bag):
+    # a closed file is not scanned: opening it reads the summary only, so it opens although a
+    # chunk is corrupt; reading that chunk (its CRC is checked) raises, naming the file
+    original = bag / 'bag_0.mcap'
+    chunks = chunk_layout(original)
+    with open(original, 'rb') as stream:
+        after = make_reader(stream).get_summary().chunk_indexes[4].message_end_time + 1
+    data = bytearray(original.read_bytes())
+    data[chunks[4][0] + 80] ^= 0xFF
+    original.write_bytes(bytes(data))
+    reader = BagReader(bag)
+    assert reader.recovered == [] and reader.message_count == 66
+    late = list(reader.messages(start_time=after))  # the index skips the corrupt chunk
+    assert late and all(m.log_time >= after for m in late)
+    with pytest.raises(BagFormatError, match=r'bag_0.mcap: corrupt data while reading messages'):
+        list(reader.messages())
+
+
 def test_missing_and_non_bag_inputs_raise_clear_errors(tmp_path):
     with pytest.raises(BagNotFoundError, match='no such bag directory or .mcap file'):
         BagReader(tmp_path / 'nothing')

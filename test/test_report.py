@@ -295,10 +295,21 @@ def test_script_default_output_is_next_to_the_bag(tmp_path):
     assert (tmp_path / 'run' / 'report' / 'summary.json').exists()
 
 
+def corrupt_closed_bag(directory):
+    """A closed mission bag with a flipped byte in the middle of its data."""
+    bag = write_synthetic_mission(directory / 'bag', pheromone=False)
+    (storage,) = bag.glob('*.mcap')
+    data = bytearray(storage.read_bytes())
+    data[len(data) // 3] ^= 0xFF
+    storage.write_bytes(bytes(data))
+    return bag
+
+
 @pytest.mark.parametrize('make_input, message', [
     (lambda d: d / 'missing', 'no such bag directory or .mcap file'),
     (lambda d: (d / 'x.mcap').write_bytes(b'\x89MCAP0\r\nbroken') and d / 'x.mcap',
      'was not closed cleanly'),
+    (corrupt_closed_bag, 'bag_0.mcap: corrupt data while reading messages'),
     (lambda d: (d / 'y.mcap').write_text('text') and d / 'y.mcap', 'not an MCAP file'),
 ])
 def test_script_bad_input_is_one_clear_line(tmp_path, make_input, message):
@@ -307,3 +318,32 @@ def test_script_bad_input_is_one_clear_line(tmp_path, make_input, message):
     assert 'Traceback' not in completed.stderr
     if 'closed cleanly' not in message:
         assert completed.returncode == 2
+
+
+def test_malformed_messages_are_skipped_with_a_warning(tmp_path):
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/odom', 'nav_msgs/msg/Odometry')
+    writer.add_topic('/map', 'nav_msgs/msg/OccupancyGrid', offered_qos_profiles=LATCHED)
+    writer.add_topic('/controller/state', 'wmr_msgs/msg/ControllerState')
+    flat = grid(np.full((4, 4), 100))
+    flat.info.resolution = 0.0  # no cell size: no clearance can be computed
+    writer.write('/map', serialize_message(flat), EPOCH)
+    for k, x in enumerate([0.0, 1.0, float('nan'), 3.0]):
+        odometry = Odometry()
+        odometry.header.stamp.sec = k + 1
+        odometry.pose.pose.position.x = x
+        odometry.pose.pose.orientation.w = 1.0
+        writer.write('/odom', serialize_message(odometry), EPOCH + k)
+        state = ControllerState(distance_error=float('nan') if k == 1 else 0.5)
+        state.header.stamp.sec = k + 1
+        writer.write('/controller/state', serialize_message(state), EPOCH + k)
+    writer.close()
+    summary = write_report(tmp_path / 'bag', tmp_path / 'report')
+    assert summary['distance_travelled'] == pytest.approx(3.0)  # 0 -> 1 -> 3 m
+    assert summary['min_clearance'] is None
+    assert summary['warnings'] == [
+        '/odom: 1 messages with a non-finite pose ignored',
+        '/map: resolution 0.0 is not a positive cell size [m]; ignored']
+    written = json.loads((tmp_path / 'report' / 'summary.json').read_text())
+    assert written['distance_error']['mean'] is None  # NaN in, null out: valid JSON
+    assert written['distance_error']['final'] == 0.5

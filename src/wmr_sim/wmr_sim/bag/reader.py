@@ -1,6 +1,7 @@
 """Read rosbag2 MCAP bags: a bag directory or a single ``.mcap`` file, complete or truncated.
 
-A complete file (footer and summary present) is read through its summary and chunk indexes. A
+A complete file (footer and summary present) is read through its summary and chunk indexes,
+chunk CRCs checked: a corrupt chunk in it is a :class:`BagFormatError` naming the file. A
 file without a valid footer, e.g. left by a recorder killed with SIGKILL, is scanned record by
 record from the start: every record that is complete on disk is kept (schemas, channels and
 messages of every complete chunk), reading stops at the first incomplete or corrupt record, and
@@ -137,12 +138,13 @@ class _StorageFile:
             return
         with open(self.path, 'rb') as stream:
             try:
-                for _schema, channel, message in SeekingReader(stream).iter_messages(
-                        topics=topics, start_time=start_time, log_time_order=True):
+                for _schema, channel, message in SeekingReader(
+                        stream, validate_crcs=True).iter_messages(
+                            topics=topics, starting_at=start_time, log_time_order=True):
                     yield channel, message
-            except (McapError, ValueError, struct.error, EOFError) as error:
+            except Exception as error:  # noqa: BLE001 - any decoding failure means corruption
                 raise BagFormatError(f'{self.path}: corrupt data while reading messages '
-                                     f'({error})') from error
+                                     f'({_reason(error)})') from error
 
 
 def _read_complete(path: Path, size: int) -> _StorageFile | str:
@@ -153,12 +155,13 @@ def _read_complete(path: Path, size: int) -> _StorageFile | str:
         stream.seek(size - len(MAGIC))
         if stream.read(len(MAGIC)) != MAGIC:
             return 'it has no footer (the recorder did not close it)'
+        stream.seek(0)  # the reader starts by checking the leading magic
         try:
-            reader = SeekingReader(stream)
+            reader = SeekingReader(stream, validate_crcs=True)
             summary = reader.get_summary()
             header = reader.get_header()
         except (McapError, ValueError, struct.error, EOFError, StopIteration) as error:
-            return f'its summary is unreadable ({error})'
+            return f'its summary is unreadable ({_reason(error)})'
         if summary is None or summary.statistics is None:
             return 'it has no summary statistics'
         result = _StorageFile(path, size, header, dict(summary.schemas), dict(summary.channels))
@@ -172,7 +175,7 @@ def _read_complete(path: Path, size: int) -> _StorageFile | str:
                 if record.name == 'rosbag2' and 'serialized_metadata' in record.metadata:
                     result.rosbag2_metadata.append(record.metadata['serialized_metadata'])
         except (McapError, ValueError, struct.error, EOFError) as error:
-            return f'its metadata records are unreadable ({error})'
+            return f'its metadata records are unreadable ({_reason(error)})'
     return result
 
 
@@ -209,7 +212,8 @@ def _scan(path: Path, size: int, why: str) -> _StorageFile:
                 else:
                     records = []
             except Exception as error:  # noqa: BLE001 - any decoding failure means corruption
-                reason = f'corrupt {_opcode_name(opcode)} record at byte {offset} ({error})'
+                reason = (f'corrupt {_opcode_name(opcode)} record at byte {offset} '
+                          f'({_reason(error)})')
                 break
             for record in records:
                 _collect(result, record)
@@ -261,6 +265,11 @@ def _collect(result: _StorageFile, record: object) -> None:
     elif isinstance(record, Metadata):
         if record.name == 'rosbag2' and 'serialized_metadata' in record.metadata:
             result.rosbag2_metadata.append(record.metadata['serialized_metadata'])
+
+
+def _reason(error: Exception) -> str:
+    """An exception as a short reason; its class name when it has no message."""
+    return str(error) or type(error).__name__
 
 
 def _opcode_name(opcode: int) -> str:
