@@ -17,6 +17,10 @@ mission's time series and computes:
 * the controller's own ``distance_error`` [m] and ``heading_error`` [rad] statistics;
 * ``recovered``: what was read from a truncated bag (recorder killed), null for a complete one.
 
+Malformed messages (an ``/odom`` pose that is not finite, a grid whose resolution is not a
+positive number) are skipped and named in ``warnings``; a statistic that is still not finite is
+written as null, so summary.json is always valid JSON.
+
 Times: the header stamp of each message (sim time); messages stamped 0 use their log time,
 mapped to sim time through the recorded ``/clock`` when there is one. Plots are relative to
 the first sim time in the bag.
@@ -217,6 +221,11 @@ def _grid(message: Any) -> OccupancyMap:
     if data.size != info.width * info.height:
         raise ReportError(f'occupancy grid of {info.width} x {info.height} cells has '
                           f'{data.size} values')
+    origin = info.origin.position
+    if not (math.isfinite(info.resolution) and info.resolution > 0.0):
+        raise ReportError(f'resolution {info.resolution} is not a positive cell size [m]')
+    if not (math.isfinite(origin.x) and math.isfinite(origin.y)):
+        raise ReportError(f'origin ({origin.x}, {origin.y}) is not finite')
     orientation = info.origin.orientation
     return OccupancyMap(data.reshape(info.height, info.width), float(info.resolution),
                         float(info.origin.position.x), float(info.origin.position.y),
@@ -269,6 +278,13 @@ def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
         return stamp if stamp > 0.0 else sim_clock(message.log_time)
 
     odom = [(when(m, v), v.pose.pose) for m, v in decoded('/odom')]
+    finite = [(t, p) for t, p in odom if math.isfinite(p.position.x)
+              and math.isfinite(p.position.y) and math.isfinite(p.orientation.z)
+              and math.isfinite(p.orientation.w)]
+    if len(finite) < len(odom):
+        data.warnings.append(f'/odom: {len(odom) - len(finite)} messages with a non-finite '
+                             'pose ignored')
+        odom = finite
     if odom:
         data.odom_t = np.array([t for t, _ in odom])
         data.odom_xy = np.array([[p.position.x, p.position.y] for _, p in odom])
@@ -285,7 +301,7 @@ def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
             try:
                 grids.append(_grid(value))
             except ReportError as error:
-                data.warnings.append(f'{topic}: {error}')
+                data.warnings.append(f'{topic}: {error}; ignored')
         if grids:
             setattr(data, attribute, grids[-1])
     goals = [(when(m, v), v.pose.position) for m, v in decoded('/goal_pose')]
@@ -384,6 +400,17 @@ def summarize(data: MissionData) -> dict[str, Any]:
     }
 
 
+def _json_values(value: Any) -> Any:
+    """``value`` with every NaN or infinite float replaced by None (JSON has neither)."""
+    if isinstance(value, dict):
+        return {key: _json_values(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_values(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_report(bag_path: str | os.PathLike[str],
                  out_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """Write ``summary.json`` and the PNG plots of a bag into ``out_dir``; return the summary.
@@ -402,10 +429,11 @@ def write_report(bag_path: str | os.PathLike[str],
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ReportError(f'cannot create the report directory {out}: {error}') from error
-    summary = summarize(data)
+    summary = _json_values(summarize(data))
     summary['plots'] = [p.name for p in write_plots(data, out)]
     try:
-        (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
+        (out / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False) + '\n',
+                                          encoding='utf-8')
     except OSError as error:
         raise ReportError(f'cannot write {out / "summary.json"}: {error}') from error
     return summary
