@@ -89,8 +89,9 @@ def print_table(runs: dict[tuple[str, str], Run], laws: list[str],
     print('-' * len(sub))
     print(f'{"bound":8s}' + ''.join(f' | {_cell(bounds[t.name])} {"":6s} {"1.00":>7s} {"":6s}'
                                     for t in THESIS_TARGETS))
-    print('  lower bound: T >= ((d - tol) + (L/2) min(phi, pi - phi)) / V_max + tau '
-          '(d: distance, phi: initial bearing error; wmr_control.evaluation)')
+    print('  lower bound: T >= T_0 + tau (1 - exp(-T_0 / tau)), T_0 = ((d - tol) + (L/2) phi)'
+          ' / V_max (d: distance, phi: turn needed to face the disc, tau: motor time constant;'
+          ' wmr_control.evaluation)')
 
 
 def best_rows(runs: dict[tuple[str, str], Run], laws: list[str]) -> list[dict]:

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO_ROOT
-from wmr_control.evaluation import reach_time_lower_bound
+from wmr_control.evaluation import reach_time_lower_bound, run_goal
 from wmr_control.gains import THESIS_REACH_TIMES, THESIS_TARGETS
 from wmr_control.laws import LAW_NAMES
 
@@ -69,6 +69,19 @@ def test_lower_bound_by_hand() -> None:
     t0 = (d - 0.1 + 0.25 * (math.atan(1 / 3) - math.asin(0.1 / d))) / 6.0
     assert reach_time_lower_bound((30.0, 10.0)) == pytest.approx(t0 + 0.00125, abs=1e-9)
     assert reach_time_lower_bound((0.05, 0.0)) == 0.0
+
+
+@pytest.mark.parametrize('law', ['p', 'pi', 'pid'])
+def test_wheel_separation_calibration_heading_settles_as_in_fig_4_1(law: str) -> None:
+    """Fig. 4.1 (10x10y): "steady state at 1.8 seconds for P, PI and PID".
+
+    The conventional laws' heading dynamics depend on the wheel separation alone
+    (docs/thesis-notes.md): 0.5 m gives 1.77-1.81 s (2 % band); 0.4 m would give 1.53 s
+    and 0.6 m 2.05 s, both outside this tolerance.
+    """
+    metrics = run_goal(law, THESIS_TARGETS[0].goal).metrics
+    assert metrics.reached
+    assert metrics.heading_settling_time == pytest.approx(1.8, abs=0.1)
 
 
 def test_table_shows_every_law_next_to_the_thesis_value(reproduction) -> None:
