@@ -95,7 +95,9 @@ PARAMETERS: dict[str, tuple[Any, str, Optional[tuple[float, float]]]] = {
     'pid.kd': (0.0, 'derivative gain (used when pid.use_thesis_gains is false) [-]',
                (0.0, 1e4)),
     'pid.derivative_filter': (PidGains(kp=0.0).derivative_filter,
-                              'time constant of the derivative low-pass [s]', (0.0, 10.0)),
+                              'time constant of the derivative low-pass (used when '
+                              'pid.use_thesis_gains is false; the thesis gains keep this '
+                              'default) [s]', (0.0, 10.0)),
 }
 
 
