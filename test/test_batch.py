@@ -47,7 +47,7 @@ def test_straight_run_equals_the_motor_closed_form() -> None:
     np.testing.assert_allclose(result.v_left, 2.0 * (1.0 - np.exp(-result.t / TAU)), atol=1e-9)
 
 
-@pytest.mark.parametrize('physics_step', [1e-4, 1e-3, 1e-2])
+@pytest.mark.parametrize('physics_step', [1e-4, 1e-3, 1e-2, 0.1])
 def test_constant_commands_from_rest_give_the_exact_arc(physics_step: float) -> None:
     # Both wheels follow the same first-order transient, so the speed ratio, hence the
     # curvature, is constant from t = 0: the path is an exact circle (eq. 3.4).
