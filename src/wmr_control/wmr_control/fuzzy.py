@@ -165,7 +165,7 @@ def _membership(x: float, a: float, b: float, c: float, d: float) -> float:
 @njit(cache=True)
 def _rule_strengths(distance: float, heading: float, distance_mf: np.ndarray,
                     heading_mf: np.ndarray, consequents: np.ndarray,
-                    n_output_terms: int, strengths: np.ndarray) -> None:
+                    strengths: np.ndarray) -> None:
     """strengths[k, m]: max over rules concluding term m for output k of min(mu_h, mu_d)."""
     n_heading = heading_mf.shape[0]
     n_distance = distance_mf.shape[0]
@@ -281,7 +281,7 @@ def _infer_one(distance: float, heading: float, distance_mf: np.ndarray,
                support: np.ndarray, out: np.ndarray, strengths: np.ndarray) -> None:
     d = min(max(distance, distance_range[0]), distance_range[1])
     h = min(max(heading, heading_range[0]), heading_range[1])
-    _rule_strengths(d, h, distance_mf, heading_mf, consequents, slope.shape[1], strengths)
+    _rule_strengths(d, h, distance_mf, heading_mf, consequents, strengths)
     for k in range(consequents.shape[0]):
         out[k] = _centroid(strengths[k], knots, slope, offset, support)
 
