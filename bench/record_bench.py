@@ -21,7 +21,6 @@ Every node runs as its own process (wmr_sim.graph.NodeGraph) in a private ROS do
 from __future__ import annotations
 
 import argparse
-import fcntl
 import json
 import os
 import re
@@ -29,6 +28,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from ros_domain import lease_domain
 
 RATE_TARGET = 5000  # [msg/s] sustained, zero loss
 MISSION_RATES = {'/clock': 200, '/joint_states': 400, '/wheel_cmd': 100,
@@ -137,20 +138,6 @@ def wait_for(predicate, timeout: float, what: str) -> None:
         if time.monotonic() > deadline:
             raise SystemExit(f'record_bench: timed out waiting for {what}')
         time.sleep(0.01)
-
-
-def lease_domain():
-    """A ROS_DOMAIN_ID nobody else uses now (the scheme of test/conftest.py)."""
-    directory = Path('/tmp/wmr-ros-domains')
-    directory.mkdir(parents=True, exist_ok=True)
-    for domain in range(230, 0, -1):
-        handle = open(directory / f'{domain}.lock', 'w')  # noqa: SIM115 - held until exit
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain, handle
-        except BlockingIOError:
-            handle.close()
-    raise SystemExit('record_bench: no free ROS_DOMAIN_ID')
 
 
 def run_case(graph, workdir: Path, mix: str, seconds: float, consumer: str) -> dict:

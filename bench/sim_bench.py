@@ -17,7 +17,6 @@ Run: ``source install/setup.bash && python bench/sim_bench.py`` (or ``make bench
 from __future__ import annotations
 
 import argparse
-import fcntl
 import math
 import tempfile
 import threading
@@ -26,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ros_domain import lease_domain
 from wmr_sim.batch import simulate
 from wmr_sim.kinematics import integrate_arc
 from wmr_sim.motor import DcMotor, armature_voltage
@@ -113,28 +113,6 @@ def bench_batch(duration: float) -> None:
           f'{math.dist(batch.final_pose[:2], ivp_pose[:2]):.1e} m')
 
 
-class DomainLease:
-    """A ROS_DOMAIN_ID nobody else on this machine uses (the lock files the tests use)."""
-
-    def __init__(self) -> None:
-        directory = Path('/tmp/wmr-ros-domains')
-        directory.mkdir(parents=True, exist_ok=True)
-        for domain in range(231, 0, -1):
-            handle = open(directory / f'{domain}.lock', 'w')  # noqa: SIM115
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.domain_id, self._handle = domain, handle
-            return
-        raise RuntimeError('no free ROS_DOMAIN_ID')
-
-    def release(self) -> None:
-        fcntl.flock(self._handle, fcntl.LOCK_UN)
-        self._handle.close()
-
-
 def bench_graph(window: float) -> None:
     import rclpy
     from ament_index_python.packages import get_package_share_directory
@@ -148,9 +126,9 @@ def bench_graph(window: float) -> None:
     from wmr_sim.graph import NodeGraph
 
     params_file = Path(get_package_share_directory('wmr_sim')) / 'config' / 'thesis_robot.yaml'
-    lease = DomainLease()
+    domain, lock = lease_domain()
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=lease.domain_id)
+    rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('sim_bench', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -186,7 +164,7 @@ def bench_graph(window: float) -> None:
         return (latest['clock'] - sim0) / (time.monotonic() - wall0)
 
     with tempfile.TemporaryDirectory(prefix='wmr-sim-bench-') as logs:
-        with NodeGraph(logs, domain_id=lease.domain_id) as graph:
+        with NodeGraph(logs, domain_id=domain) as graph:
             for side in ('left', 'right'):
                 graph.start('wmr_sim', 'motor', name=f'motor_{side}', params_file=params_file,
                             parameters={'side': side, 'use_sim_time': True})
@@ -212,7 +190,7 @@ def bench_graph(window: float) -> None:
     node.destroy_node()
     rclpy.try_shutdown(context=context)
     spinner.join(timeout=2.0)
-    lease.release()
+    lock.close()  # releases the domain
 
 
 def _spin(executor, context) -> None:
