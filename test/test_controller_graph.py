@@ -10,25 +10,26 @@ upper bounds only.
 from __future__ import annotations
 
 import math
+import pathlib
 import re
 import time
-from pathlib import Path
 
 import pytest
 from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from wmr_control.evaluation import run_goal
 from wmr_msgs.msg import ControllerState, WheelSpeeds
 from wmr_sim.params import CLOCK_PERIOD
 
-PARAMS_FILE = Path(get_package_share_directory('wmr_sim')) / 'config' / 'thesis_robot.yaml'
+PARAMS_FILE = (pathlib.Path(get_package_share_directory('wmr_sim')) / 'config'
+               / 'thesis_robot.yaml')
 TIMEOUT = 180.0  # [s] wall; discovery and start-up on a loaded 2-core machine can be slow
 TOLERANCE = 0.1  # [m] the controller's default goal_tolerance
 
@@ -58,6 +59,9 @@ class ControllerProbe:
                                      deep),
             node.create_subscription(WheelSpeeds, '/wheel_cmd', self.commands.append, deep)]
         self.goal_pub = node.create_publisher(PoseStamped, '/goal_pose', QoSProfile(depth=10))
+        self.path_pub = node.create_publisher(Path, '/waypoints', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.odom_pub = node.create_publisher(Odometry, '/odom', QoSProfile(depth=10))
         self.set_client = node.create_client(SetParameters, '/controller/set_parameters')
         self.get_client = node.create_client(GetParameters, '/controller/get_parameters')
@@ -72,6 +76,7 @@ class ControllerProbe:
     def wait_until_matched(self) -> None:
         def matched() -> bool:
             return (self.goal_pub.get_subscription_count() >= 1
+                    and self.path_pub.get_subscription_count() >= 1
                     and all(sub.get_publisher_count() >= 1 for sub in self.subscriptions))
         self.probe.wait_for(matched, TIMEOUT, 'probe matched with controller and robot')
 
@@ -209,7 +214,8 @@ def test_controller_drives_the_graph_like_the_batch_simulator(graph, ros_probe) 
     ok, reason = probe.set_parameter('goal_tolerance', -1.0)
     assert not ok and 'goal_tolerance' in reason
 
-    # 4. a NaN goal and NaN odometry are rejected; nothing non-finite reaches the wheels
+    # 4. a NaN goal, NaN odometry, a plan with a NaN waypoint and a goal in a foreign
+    # frame are rejected; nothing non-finite reaches the wheels, the plan is kept
     count = len(probe.states)
     probe.send_goal(math.nan, 3.0)
     bad = Odometry()
@@ -217,9 +223,22 @@ def test_controller_drives_the_graph_like_the_batch_simulator(graph, ros_probe) 
     bad.pose.pose.position.x = math.inf
     bad.pose.pose.orientation.w = 1.0
     probe.odom_pub.publish(bad)
-    probe.probe.wait_for(lambda: 'ignoring non-finite goal' in controller.output()
-                         and 'non-finite pose' in controller.output(), TIMEOUT,
-                         'the controller warning about the NaN goal and odometry')
+    bad_plan = Path()
+    bad_plan.header.frame_id = 'odom'
+    for x, y in ((1.0, 1.0), (math.nan, 2.0)):
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.y = x, y
+        bad_plan.poses.append(pose)
+    probe.path_pub.publish(bad_plan)
+    foreign = PoseStamped()
+    foreign.header.frame_id = 'base_link'
+    foreign.pose.position.x = 1.0
+    probe.goal_pub.publish(foreign)
+    warnings = ('ignoring non-finite goal', 'non-finite pose',
+                'ignoring waypoints with non-finite points at [1]',
+                "ignoring goal in frame 'base_link'")
+    probe.probe.wait_for(lambda: all(w in controller.output() for w in warnings), TIMEOUT,
+                         'the controller warning about every bad input')
     probe.probe.wait_for(lambda: len(probe.states) > count + 50, TIMEOUT,
                          'states after the NaN goal')
     assert controller.alive()
@@ -227,6 +246,20 @@ def test_controller_drives_the_graph_like_the_batch_simulator(graph, ros_probe) 
     assert all(s.goal_reached and s.law == 'f5mpid' for s in tail)
     assert all(math.isfinite(c.left) and math.isfinite(c.right) for c in probe.commands)
     assert all(process.alive() for process in graph.processes)
+
+
+@pytest.mark.parametrize('parameters,reason', [
+    ({'law': 'f9m'}, "unknown law 'f9m'; valid laws are: p, pi, pid"),
+    ({'goal_slowdown_heading': 1.6}, 'goal_stop_heading (1.5 rad) must exceed'),
+], ids=['unknown-law', 'inconsistent-governor'])
+def test_bad_start_up_parameters_end_with_one_line_error(graph, ros_probe, parameters,
+                                                         reason) -> None:
+    controller = graph.start('wmr_control', 'controller', name='controller',
+                             parameters=parameters)
+    ros_probe.wait_for(lambda: not controller.alive(), TIMEOUT, 'the controller exiting')
+    assert controller.returncode == 2
+    assert f'cannot start: {reason}' in controller.output()
+    assert 'Traceback' not in controller.output()
 
 
 def test_no_odometry_no_wheel_commands(graph, ros_probe) -> None:
@@ -288,13 +321,8 @@ def _distance_to_polyline(x: float, y: float, points) -> float:
 
 
 def test_late_controller_follows_the_latched_waypoints(graph, ros_probe) -> None:
-    from nav_msgs.msg import Path
-    from rclpy.qos import DurabilityPolicy
-
     probe = ControllerProbe(ros_probe)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    path_pub = ros_probe.node.create_publisher(Path, '/waypoints', latched)
+    path_pub = probe.path_pub  # transient local: created before the controller exists
     plan = Path()
     plan.header.frame_id = 'map'
     for x, y in PLAN:
