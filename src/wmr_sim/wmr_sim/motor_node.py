@@ -40,7 +40,6 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock as RosClock

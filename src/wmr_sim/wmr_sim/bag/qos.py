@@ -18,7 +18,6 @@ The nodes convert :class:`QosProfile` to and from ``rclpy.qos.QoSProfile``.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, replace
 from typing import Any, Iterable, Sequence
 
@@ -151,9 +150,6 @@ def _policy(value: Any, names: Sequence[str | None]) -> str:
     if isinstance(value, str) and value in names:
         return value
     raise ValueError(f'policy {value!r} is not one of {[n for n in names if n]}')
-
-
-_PLAIN_SCALAR = re.compile(r'^[A-Za-z_/][A-Za-z0-9_./-]*$')
 
 
 def serialize_qos_profiles(profiles: Iterable[QosProfile]) -> str:
