@@ -295,11 +295,12 @@ def test_readme_commands_start_the_simulated_robot(graph, ros_probe) -> None:
     recorder = Recorder(ros_probe)
     for index, line in enumerate(commands):
         graph.start_command(shlex.split(line), label=f'readme-{index}', cwd=REPO_ROOT)
-    ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 1.0, STARTUP_TIMEOUT,
-                       '/odom from the README commands at 1 s of sim time')
+    # (started as written, unpaused: the probe may discover one motor later than the robot)
+    ros_probe.wait_for(lambda: recorder.latest_odom_time() >= 1.0 and {
+        tuple(s.name) for s in recorder.joint_states} == {('left_wheel_joint',),
+                                                          ('right_wheel_joint',)},
+        STARTUP_TIMEOUT, '/odom at 1 s of sim time and both wheels from the README commands')
     assert recorder.odom[-1].header.frame_id == 'odom'
-    assert {tuple(s.name) for s in recorder.joint_states} == {('left_wheel_joint',),
-                                                             ('right_wheel_joint',)}
 
 
 def test_a_silent_controller_costs_one_wait_then_the_timeout_stops_the_robot(graph,
