@@ -311,6 +311,10 @@ def main(args: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # rclpy can fail a take while SIGINT shuts the context down: a clean exit all the same
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

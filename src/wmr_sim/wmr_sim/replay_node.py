@@ -310,6 +310,10 @@ def main(args: list[str] | None = None) -> None:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # rclpy can fail a take while SIGINT shuts the context down: a clean exit all the same
     finally:
         node.stop_requested.set()
         node.player.join(timeout=10.0)

@@ -256,6 +256,10 @@ def main(args: list[str] | None = None) -> int:
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # rclpy can fail a take while SIGINT shuts the context down: a clean exit all the same
     finally:
         executor.shutdown()
         node.destroy_node()
