@@ -352,6 +352,17 @@ def _reach_time(data: MissionData) -> float | None:
     return float(data.state_t[reached[0]] - start)
 
 
+def _json_values(value: Any) -> Any:
+    """``value`` with every NaN or infinite float replaced by None (JSON has neither)."""
+    if isinstance(value, dict):
+        return {key: _json_values(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_values(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def summarize(data: MissionData) -> dict[str, Any]:
     """The summary.json content of a mission (see the module docstring for definitions)."""
     reference = data.waypoints if data.waypoints is not None and len(data.waypoints) \
@@ -375,7 +386,7 @@ def summarize(data: MissionData) -> dict[str, Any]:
                                     final_pose['y'] - data.goal[1])
     ends = [series[-1] for series in (data.odom_t, data.state_t, data.command_t, data.speed_t)
             if len(series)]
-    return {
+    return _json_values({
         'bag': data.bag,
         'recovered': data.recovered or None,
         'duration': (max(ends) - data.t0) if ends else 0.0,
@@ -397,18 +408,7 @@ def summarize(data: MissionData) -> dict[str, Any]:
         'heading_error': error_statistics(data.heading_error),
         'message_counts': data.message_counts,
         'warnings': data.warnings,
-    }
-
-
-def _json_values(value: Any) -> Any:
-    """``value`` with every NaN or infinite float replaced by None (JSON has neither)."""
-    if isinstance(value, dict):
-        return {key: _json_values(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_values(item) for item in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+    })
 
 
 def write_report(bag_path: str | os.PathLike[str],
@@ -429,7 +429,7 @@ def write_report(bag_path: str | os.PathLike[str],
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ReportError(f'cannot create the report directory {out}: {error}') from error
-    summary = _json_values(summarize(data))
+    summary = summarize(data)
     summary['plots'] = [p.name for p in write_plots(data, out)]
     try:
         (out / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False) + '\n',
