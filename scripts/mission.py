@@ -14,7 +14,8 @@ closes the bag, writes the report, shuts the graph down and prints a summary.
 Output goes to ``runs/<timestamp>/`` (or ``--out``): ``summary.json``, ``bag/``,
 ``plots/``, ``logs/`` (one log per node). Exit status: 0 goal reached; 2 bad arguments;
 3 the controller rejected the law; 4 no plan (the planner's error code is printed);
-5 the goal was not reached in time; 6 a node died or the graph did not come up;
+5 the goal was not reached in time, or the driven trajectory touched an obstacle; 6 a node
+died or the graph did not come up; 7 the bag could not be read for the report;
 130 interrupted.
 """
 
@@ -47,8 +48,9 @@ from wmr_sim.graph import NodeGraph, NodeProcess
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
-EXIT_OK, EXIT_USAGE, EXIT_LAW, EXIT_PLAN, EXIT_TIMEOUT, EXIT_GRAPH, EXIT_INTERRUPTED = (
-    0, 2, 3, 4, 5, 6, 130)
+EXIT_OK, EXIT_USAGE, EXIT_LAW, EXIT_PLAN, EXIT_TIMEOUT, EXIT_GRAPH, EXIT_REPORT = (
+    0, 2, 3, 4, 5, 6, 7)
+EXIT_INTERRUPTED = 130
 
 
 class MissionError(Exception):
@@ -442,15 +444,20 @@ def main(argv: list[str] | None = None) -> int:
                 report = write_report(bag, out / 'plots')
         except BagError as error:
             progress(f'report failed: {error}')
+            if status == EXIT_OK:
+                status = EXIT_REPORT
+                summary['error'] = f'report failed: {error}'
         else:
             if report.get('reach_time') is not None:
                 summary['reach_time'] = report['reach_time']
             summary['min_clearance'] = report.get('min_clearance')
             summary['distance_travelled'] = report.get('distance_travelled')
             summary['plots'] = None if args.no_plots else str(out / 'plots')
-            if summary['reached'] and not (summary['min_clearance'] or 0.0) > 0.0:
+            # null: no obstacle cell in the recorded map, nothing to collide with
+            clearance = summary['min_clearance']
+            if summary['reached'] and clearance is not None and clearance <= 0.0:
                 status = EXIT_TIMEOUT if status == EXIT_OK else status
-                summary['error'] = (f"collision: min clearance {summary['min_clearance']} m")
+                summary['error'] = f'collision: min clearance {clearance} m'
     summary['wall_time'] = round(time.monotonic() - progress.began, 2)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     print_summary(summary, out)

@@ -85,19 +85,31 @@ def _occupied_cell_centre(obstacles: int, seed: int) -> tuple[float, float]:
     return scenario.occupancy.cell_to_world((int(ix), int(iy)))
 
 
-def _walled_goal_map(directory: Path) -> Path:
-    """A 20 x 20 map (1 m cells, thesis coordinates) whose goal corner is walled off."""
+def _map_yaml(directory: Path, name: str, walled_goal: bool) -> Path:
+    """A 20 x 20 map (1 m cells, thesis coordinates), free, or with the goal corner walled off."""
     size = 20
     image = np.full((size, size), 254, dtype=np.uint8)  # image row 0 is the top (y = 20)
-    for k in range(14, size):
-        image[size - 1 - 14, k] = 0  # grid row 14 (y = 15): wall from x = 15 to 20
-        image[size - 1 - k, 14] = 0  # grid column 14 (x = 15): wall from y = 15 to 20
-    pgm = directory / 'walled.pgm'
-    pgm.write_bytes(b'P5\n%d %d\n255\n' % (size, size) + image.tobytes())
-    yaml_path = directory / 'walled.yaml'
-    yaml_path.write_text('image: walled.pgm\nresolution: 1.0\norigin: [0.5, 0.5, 0.0]\n'
+    if walled_goal:
+        for k in range(14, size):
+            image[size - 1 - 14, k] = 0  # grid row 14 (y = 15): wall from x = 15 to 20
+            image[size - 1 - k, 14] = 0  # grid column 14 (x = 15): wall from y = 15 to 20
+    (directory / f'{name}.pgm').write_bytes(b'P5\n%d %d\n255\n' % (size, size) + image.tobytes())
+    yaml_path = directory / f'{name}.yaml'
+    yaml_path.write_text(f'image: {name}.pgm\nresolution: 1.0\norigin: [0.5, 0.5, 0.0]\n'
                          'negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\nmode: trinary\n')
     return yaml_path
+
+
+def test_mission_on_a_map_without_obstacles(ros_domain: int, tmp_path: Path) -> None:
+    """Nothing to collide with: min clearance is null, and the goal is reached all the same."""
+    map_yaml = _map_yaml(tmp_path, 'free', walled_goal=False)
+    code, output, summary = run_mission(ros_domain, tmp_path / 'run', '--map', str(map_yaml),
+                                        '--no-plots')
+    assert code == 0, output[-4000:]
+    assert summary['reached'] and summary['error'] is None and summary['min_clearance'] is None
+    # an empty map: plan, grid path and optimum are all the straight diagonal
+    assert summary['plan_length'] == pytest.approx(19 * math.sqrt(2), abs=1e-6)
+    assert summary['optimal_length'] == pytest.approx(19 * math.sqrt(2), abs=1e-6)
 
 
 @pytest.mark.parametrize('case', ['goal_in_obstacle', 'goal_outside_map', 'goal_unreachable',
@@ -109,7 +121,7 @@ def test_bad_requests_are_reported(case: str, ros_domain: int, tmp_path: Path) -
     elif case == 'goal_outside_map':
         args, status, expected = ['--goal', '50', '50'], 4, 'GOAL_OUTSIDE_MAP (204)'
     elif case == 'goal_unreachable':
-        map_yaml = _walled_goal_map(tmp_path)
+        map_yaml = _map_yaml(tmp_path, 'walled', walled_goal=True)
         args, status, expected = ['--map', str(map_yaml)], 4, 'NO_VALID_PATH (208)'
     elif case == 'goal_nan':
         args, status, expected = ['--goal', 'nan', '5'], 4, 'GOAL_OUTSIDE_MAP (204)'
