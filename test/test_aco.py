@@ -14,6 +14,8 @@ from wmr_planner.grid import PlanningGrid, octile_distance
 from wmr_planner.maps import circle_scenario, thesis_scenario
 from wmr_planner.result import Budget
 
+from test_planning import assert_valid_grid_path
+
 START, GOAL = (0, 0), (19, 19)
 
 
@@ -99,6 +101,21 @@ def test_budget_before_any_tour_is_a_timeout() -> None:
         aco.plan(thesis_grid(3, 1), START, GOAL, budget=Budget(time_limit=0.0))
     with pytest.raises(PlannerTimedOut, match='stopped after 0 iterations'):
         aco.plan(thesis_grid(3, 1), START, GOAL, budget=Budget(should_stop=lambda: True))
+
+
+@pytest.mark.filterwarnings('ignore:Code running in object mode')  # see spend()
+def test_time_limit_is_watched_inside_an_iteration() -> None:
+    """Blind ants (alpha = beta = 0) on an empty 300 x 300 map walk tours of ~40000 cells in
+    ~15 ms; the local search of one such tour runs ~7 s (it is quadratic in the tour), an
+    iteration of 12 ants ~90 s. With a 0.5 s limit the kernel's clock reads end the colony
+    inside the first ant's local search, which keeps its tour as walked: far longer than the
+    optimum, which a finished local search reaches here (the octile lower bound)."""
+    grid = PlanningGrid.from_lethal(np.zeros((300, 300), dtype=bool))
+    result = aco.plan(grid, (0, 0), (299, 299), params=AcoParams(alpha=0.0, beta=0.0),
+                      budget=Budget(time_limit=0.5), seed=1)
+    assert result.stop_reason == 'time_limit' and result.iterations == 1
+    assert_valid_grid_path(grid, result.cells, (0, 0), (299, 299))
+    assert result.length > 2 * octile_distance((0, 0), (299, 299))
 
 
 def test_stop_callable_after_a_tour_returns_the_best_so_far() -> None:

@@ -114,6 +114,28 @@ def test_budget() -> None:
         aco_thesis.plan(grid, (0, 0), (19, 19), budget=Budget(time_limit=0.0))
 
 
+@pytest.mark.filterwarnings('ignore:Code running in object mode')  # see spend()
+def test_time_limit_is_watched_between_ants() -> None:
+    """1000 ants of 100000 steps towards a walled-off goal: one iteration runs ~7 s. With a
+    0.2 s limit the kernel's clock reads between ants drop the first iteration unfinished."""
+    lethal = np.zeros((10, 10), dtype=bool)
+    lethal[5, :] = True
+    grid = PlanningGrid.from_lethal(lethal)
+    with pytest.raises(PlannerTimedOut, match='time limit after 0 iterations'):
+        aco_thesis.plan(grid, (0, 0), (9, 9), params=ThesisAcoParams(ants=1000, max_steps=100_000),
+                        budget=Budget(time_limit=0.2))
+
+
+def test_pheromone_underflow_leaves_the_odds_uniform() -> None:
+    """With rho 0.99 and no ant ever within the step limit, every cell's pheromone underflows to
+    0 after about 160 iterations; eq. 3.31's normalised share 0 / 0 is then taken as 1 / |N|,
+    so the ants keep walking (before: a ZeroDivisionError)."""
+    grid = PlanningGrid.from_lethal(np.zeros((12, 12), dtype=bool))
+    params = ThesisAcoParams(rho=0.99, tau0=1e-9, max_iterations=400, max_steps=5)
+    with pytest.raises(NoValidPath, match='within max_steps=5 steps in 400 iterations'):
+        aco_thesis.plan(grid, (0, 6), (11, 6), params=params, seed=1)
+
+
 @pytest.mark.parametrize('field,value,match', [
     ('ants', 0, 'ants must be >= 1'),
     ('rho', 1.5, r'rho must be in \(0, 1\)'),

@@ -24,7 +24,10 @@ After the ants, pheromone evaporates (eq. 3.32, ``rho``) and the best-so-far tou
 with ``tau_max = 1 / (rho * L_best)`` (MMAS). The colony stops when the best length has not
 improved for ``stall_iterations`` iterations, when it equals the obstacle-free octile lower
 bound (provably optimal), at ``max_iterations``, or when the budget runs out (then the best
-tour so far is returned). The ant loop is compiled with numba and uses its own seeded
+tour so far is returned). The time limit is also watched inside an iteration, between ants and
+within the local search (an ant whose local search runs out of time keeps its tour as it is),
+so one long iteration on a large map cannot overrun it; the stop callable is polled between
+iterations. The ant loop is compiled with numba and uses its own seeded
 xorshift64* generator, so a seed gives the same plan on every machine and thread.
 
     python -m wmr_planner.aco   # plans on the default thesis scenario and prints the result
@@ -39,7 +42,7 @@ from numba import njit
 
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import SQRT2, Cell, PlanningGrid, octile_distance
-from wmr_planner.result import Budget, PlanResult
+from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
 
 __all__ = ['AcoParams', 'HEURISTICS', 'plan']
 
@@ -233,24 +236,31 @@ def _remove_loops(tour, n, where) -> int:
 
 
 @njit(cache=True, nogil=True)
-def _shorten(tour, n, free, width, height, best, prev, form, out, where) -> int:
-    """Shortest path through tour[:n] using octile segments between its cells; in place."""
+def _shorten(tour, n, free, width, height, best, prev, form, out, where, work,
+             deadline) -> int:
+    """Shortest path through tour[:n] using octile segments between its cells; in place.
+
+    Returns the new cell count, or -1 (tour untouched) when the clock passes ``deadline``."""
     best[0] = 0.0
     prev[0] = -1
     for j in range(1, n):
         best[j] = best[j - 1] + _octile(tour[j - 1], tour[j], width)
         prev[j] = j - 1
         form[j] = -1
+        units = j
         for i in range(j - 1):
             d = _octile(tour[i], tour[j], width)
             if best[i] + d >= best[j] - _EPS:
                 continue
             for f in range(3):
+                units += int(d) + 1  # a segment check walks at most d cells
                 if _segment_is_free(free, width, height, tour[i], tour[j], f):
                     best[j] = best[i] + d
                     prev[j] = i
                     form[j] = f
                     break
+        if spend(work, units, deadline):
+            return -1
     # walk back to collect the chosen breakpoints, then emit forwards
     count = 0
     j = n - 1
@@ -277,13 +287,16 @@ def _shorten(tour, n, free, width, height, best, prev, form, out, where) -> int:
 
 @njit(cache=True, nogil=True)
 def _walk(free, width, height, start, goal, h, tau, alpha, beta, rng, stamp, ant_id,
-          tour) -> int:
-    """One ant's depth-first walk start -> goal into tour; returns its cell count (0 = stuck)."""
+          tour, work) -> int:
+    """One ant's depth-first walk start -> goal into tour; returns its cell count (0 = stuck).
+
+    Adds its steps to the work counter ``work[0]``."""
     weights = np.empty(8)
     tour[0] = start
     n = 1
     stamp[start] = ant_id
     while tour[n - 1] != goal:
+        work[0] += 8
         c = tour[n - 1]
         cx, cy = c % width, c // width
         total = 0.0
@@ -323,22 +336,32 @@ def _walk(free, width, height, start, goal, h, tau, alpha, beta, rng, stamp, ant
 @njit(cache=True, nogil=True)
 def _colony_iteration(free, width, height, start, goal, h, tau, alpha, beta, ants,
                       local_search, rng, stamp, first_ant_id, tour, iteration_best,
-                      best, prev, form, out, where):
+                      best, prev, form, out, where, work, deadline):
     """All ants of one iteration; the shortest tour goes to iteration_best.
 
-    Returns (length [cells] or inf, cell count)."""
+    Returns (length [cells] or inf, cell count, whether the clock passed ``deadline``: then
+    the ants after the current one did not run)."""
     best_length = np.inf
     best_n = 0
+    out_of_time = False
     for ant in range(ants):
         n = _walk(free, width, height, start, goal, h, tau, alpha, beta, rng, stamp,
-                  first_ant_id + ant, tour)
+                  first_ant_id + ant, tour, work)
+        out_of_time = spend(work, 0, deadline)
         if n == 0:
+            if out_of_time:
+                break
             continue
-        if local_search:
+        if local_search and not out_of_time:
             for _pass in range(3):
                 before = n
                 length_before = _tour_length(tour, n, width)
-                n = _shorten(tour, n, free, width, height, best, prev, form, out, where)
+                shortened = _shorten(tour, n, free, width, height, best, prev, form, out,
+                                     where, work, deadline)
+                if shortened < 0:
+                    out_of_time = True
+                    break
+                n = shortened
                 if n == before and _tour_length(tour, n, width) >= length_before - _EPS:
                     break
         length = _tour_length(tour, n, width)
@@ -347,7 +370,9 @@ def _colony_iteration(free, width, height, start, goal, h, tau, alpha, beta, ant
             best_n = n
             for k in range(n):
                 iteration_best[k] = tour[k]
-    return best_length, best_n
+        if out_of_time:
+            break
+    return best_length, best_n, out_of_time
 
 
 @njit(cache=True, nogil=True)
@@ -394,6 +419,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
     scratch = (np.empty(cells + 1), np.empty(cells + 1, dtype=np.int64),
                np.empty(cells + 1, dtype=np.int64), np.empty(2 * cells + 2, dtype=np.int64),
                np.full(cells, -1, dtype=np.int64))
+    work = np.full(1, CLOCK_EVERY, dtype=np.int64)  # the first check reads the clock
     lower_bound = octile_distance(start, goal)
     best_length = np.inf
     history: list[float] = []
@@ -405,10 +431,10 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
         if reason:
             stop_reason = reason
             break
-        length, n = _colony_iteration(
+        length, n, out_of_time = _colony_iteration(
             free, width, height, start_index, goal_index, h, tau, params.alpha, params.beta,
             params.ants, params.local_search, rng, stamp, iteration * params.ants + 1,
-            tour, iteration_best, *scratch)
+            tour, iteration_best, *scratch, work, budget.deadline)
         iterations += 1
         if n == 0 and not np.isfinite(best_length):
             raise NoValidPath(f'no ant of {params.ants} reached the goal: the goal is not '
@@ -429,6 +455,9 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
             break
         if stall >= params.stall_iterations:
             stop_reason = 'converged'
+            break
+        if out_of_time:
+            stop_reason = 'time_limit'
             break
     if not np.isfinite(best_length):
         raise PlannerTimedOut(f'ACO {stop_reason.replace("_", " ")} after {iterations} '

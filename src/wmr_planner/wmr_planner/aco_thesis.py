@@ -15,7 +15,9 @@ every successful ant k deposits ``1 / L_k`` [1/m] once on each cell of its tour 
 3.33). As in the thesis ("the final output (path lengths) based on the last iteration") the
 result is the shortest tour of the last iteration, loops included (the best earlier tour if the
 last iteration had no successful ant). The parameters the thesis does not state are chosen in
-docs/thesis-notes.md.
+docs/thesis-notes.md. Should the neighbours' pheromone underflow to 0 (a long run with rho
+near 1 and a tiny tau0), their pheromone term is taken as uniform, 1 / |N|, its limit for equal
+pheromone. The time limit is watched between ants; an iteration it interrupts is dropped.
 
     python -m wmr_planner.aco_thesis   # one run on the default thesis scenario
 """
@@ -30,7 +32,7 @@ from numba import njit
 from wmr_planner.aco import _COST, _DX, _DY, _can_step, _uniform, seed_state
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import Cell, PlanningGrid
-from wmr_planner.result import Budget, PlanResult
+from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
 
 __all__ = ['ThesisAcoParams', 'plan']
 
@@ -88,26 +90,30 @@ def _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps, stay, 
         norm = np.sqrt(ux * ux + uy * uy)
         ux, uy = ux / norm, uy / norm
         local = 0.0  # sum of tau over N
+        members = 0  # |N|
         for k in range(8):
             phi[k] = -1.0  # marks "not in N"
             if _can_step(free, width, height, cx, cy, _DX[k], _DY[k]):
                 phi[k] = 0.0
                 local += tau[(cy + _DY[k]) * width + cx + _DX[k]]
+                members += 1
         phi[8] = -1.0
         if stay:
             phi[8] = 0.0
             local += tau[c]
+            members += 1
         total = 0.0
         for k in range(9):
             if phi[k] < 0.0:
                 phi[k] = 0.0
                 continue
+            cell = c if k == 8 else (cy + _DY[k]) * width + cx + _DX[k]
+            share = tau[cell] / local if local > 0.0 else 1.0 / members
             if k == 8:
-                value = tau[c] / local  # staying: zero step, zero dot product
+                value = share  # staying: zero step, zero dot product
             else:
-                j = (cy + _DY[k]) * width + cx + _DX[k]
                 dot = (_DX[k] * ux + _DY[k] * uy) / _COST[k]
-                value = tau[j] / local + alpha * dot  # eq. 3.31
+                value = share + alpha * dot  # eq. 3.31
             phi[k] = max(value, 0.0)
             total += phi[k]
         if total <= 0.0:
@@ -133,13 +139,18 @@ def _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps, stay, 
 
 @njit(cache=True, nogil=True)
 def _thesis_iteration(free, width, height, start, goal, tau, alpha, rho, resolution, ants,
-                      max_steps, stay, rng, tours, counts, lengths, stamp, first_ant_id):
-    """All ants, then eq. 3.32 (evaporation) and eq. 3.33 (deposit 1/L, L in metres)."""
+                      max_steps, stay, rng, tours, counts, lengths, stamp, first_ant_id,
+                      work, deadline) -> bool:
+    """All ants, then eq. 3.32 (evaporation) and eq. 3.33 (deposit 1/L, L in metres).
+
+    Returns True, pheromone untouched, if the clock passed ``deadline`` before the last ant."""
     for ant in range(ants):
         n, length = _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps,
                                  stay, rng, tours[ant])
         counts[ant] = n
         lengths[ant] = length * resolution
+        if spend(work, 9 * max_steps, deadline) and ant + 1 < ants:
+            return True
     for k in range(tau.size):
         tau[k] *= 1.0 - rho
     for ant in range(ants):
@@ -152,6 +163,7 @@ def _thesis_iteration(free, width, height, start, goal, tau, alpha, rho, resolut
             if stamp[cell] != ant_id:  # once per cell of the tour
                 stamp[cell] = ant_id
                 tau[cell] += deposit
+    return False
 
 
 def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams | None = None,
@@ -176,6 +188,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams
     counts = np.zeros(params.ants, dtype=np.int64)
     lengths = np.empty(params.ants)
     stamp = np.zeros(width * height, dtype=np.int64)
+    work = np.full(1, CLOCK_EVERY, dtype=np.int64)  # the first check reads the clock
     best_length, best_tour = np.inf, None  # best so far
     last_length, last_tour = np.inf, None  # best of the latest iteration
     history: list[float] = []
@@ -186,10 +199,12 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams
         if reason:
             stop_reason = reason
             break
-        _thesis_iteration(free, width, height, start_index, goal_index, tau, params.alpha,
-                          params.rho, grid.resolution, params.ants, params.max_steps,
-                          params.include_current_cell, rng, tours, counts, lengths, stamp,
-                          iteration * params.ants + 1)
+        if _thesis_iteration(free, width, height, start_index, goal_index, tau, params.alpha,
+                             params.rho, grid.resolution, params.ants, params.max_steps,
+                             params.include_current_cell, rng, tours, counts, lengths, stamp,
+                             iteration * params.ants + 1, work, budget.deadline):
+            stop_reason = 'time_limit'
+            break
         iterations += 1
         last_length, last_tour = np.inf, None
         if counts.any():

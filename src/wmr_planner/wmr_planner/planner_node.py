@@ -17,12 +17,14 @@ import sys
 import threading
 import time
 import traceback
+import warnings
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
+from numba.core.errors import NumbaWarning
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -214,10 +216,13 @@ class PlannerNode(Node):
                 f'robot_radius {config.robot_radius} m')
 
     def warm_up(self) -> None:
-        """Load (or compile) the numba kernels now rather than inside the first request."""
+        """Load (or compile) the numba kernels and their clock reads now, not in a request."""
         grid = PlanningGrid.from_lethal(np.zeros((4, 4), dtype=bool))
-        for planner in ('aco', 'aco_thesis'):
-            plan_path(grid, (0.5, 0.5), (3.5, 2.5), planner=planner)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', NumbaWarning)  # the clock read holds the GIL
+            for planner in ('aco', 'aco_thesis'):
+                plan_path(grid, (0.5, 0.5), (3.5, 2.5), planner=planner,
+                          budget=Budget(time_limit=60.0))
 
     # --- callbacks ------------------------------------------------------------------------
 

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from numba import njit, objmode
 
-__all__ = ['Budget', 'PlanResult']
+__all__ = ['CLOCK_EVERY', 'Budget', 'PlanResult', 'spend']
+
+# Work units (inner-loop steps of a compiled kernel) between two clock reads in :func:`spend`:
+# about a millisecond of work, so a deadline is overrun by about that much.
+CLOCK_EVERY = 1 << 18
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +58,8 @@ class Budget:
         self.started = time.perf_counter()
         self.time_limit = time_limit
         self.should_stop = should_stop
+        # [s] perf_counter() value when the time runs out (inf without a time limit), for kernels
+        self.deadline = math.inf if time_limit is None else self.started + time_limit
 
     def elapsed(self) -> float:
         """[s] since the budget started."""
@@ -64,3 +72,29 @@ class Budget:
         if self.should_stop is not None and self.should_stop():
             return 'stopped'
         return None
+
+
+@njit(cache=True, nogil=True)
+def _past(deadline: float) -> bool:
+    with objmode(now='float64'):
+        now = time.perf_counter()
+    return now > deadline
+
+
+@njit(cache=True, nogil=True)
+def spend(work: np.ndarray, units: int, deadline: float) -> bool:
+    """Count ``units`` of work in ``work[0]``; whether the clock is past ``deadline`` [s].
+
+    A compiled kernel cannot poll a :class:`Budget`, so it calls this between work units with
+    ``budget.deadline``; the clock (``time.perf_counter``) is read only every
+    :data:`CLOCK_EVERY` units (start the counter at CLOCK_EVERY to read it at the first
+    call), and never without a time limit. numba compiles the clock read (an objmode block,
+    which holds the GIL while it runs) at its first run in a process, about 30 ms, and warns
+    that it holds the GIL; the planner node does that once at start-up.
+    """
+    work[0] += units
+    if work[0] < CLOCK_EVERY or deadline == np.inf:
+        return False
+    work[0] = 0
+    return _past(deadline)
+
