@@ -10,6 +10,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from test_astar import networkx_grid
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import (FREE, OCCUPIED, UNKNOWN, OccupancyGrid, PlanningGrid,
                               octile_distance, path_length)
@@ -110,29 +111,12 @@ def test_planning_grid_rejects_bad_settings() -> None:
         PlanningGrid(occupancy, occupied_threshold=0)
 
 
-def _networkx_graph(blocked: np.ndarray) -> nx.Graph:
-    """8-connected free cells, diagonals only past two free orthogonal cells."""
-    height, width = blocked.shape
-    graph = nx.Graph()
-    free = [(x, y) for y in range(height) for x in range(width) if not blocked[y, x]]
-    graph.add_nodes_from(free)
-    for x, y in free:
-        for dx, dy in [(1, 0), (0, 1), (1, 1), (-1, 1)]:
-            nx_, ny = x + dx, y + dy
-            if not (0 <= nx_ < width and 0 <= ny < height) or blocked[ny, nx_]:
-                continue
-            if dx and dy and (blocked[y, nx_] or blocked[ny, x]):
-                continue
-            graph.add_edge((x, y), (nx_, ny))
-    return graph
-
-
 def test_connectivity_matches_networkx() -> None:
     rng = np.random.default_rng(7)
     for _ in range(20):
         lethal = rng.random((12, 15)) < rng.uniform(0.2, 0.45)
         grid = PlanningGrid.from_lethal(lethal)
-        graph = _networkx_graph(grid.blocked)
+        graph = networkx_grid(grid.blocked)
         nodes = list(graph.nodes)
         for _pair in range(10):
             a, b = (nodes[i] for i in rng.integers(0, len(nodes), 2))

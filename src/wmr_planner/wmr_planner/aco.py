@@ -108,6 +108,20 @@ def _uniform(state: np.ndarray) -> float:
     return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
+@njit(cache=True, nogil=True)
+def _roulette(weights: np.ndarray, total: float, rng: np.ndarray) -> int:
+    """Index k drawn with probability weights[k] / total (weights >= 0, total their sum > 0)."""
+    pick = _uniform(rng) * total
+    chosen = -1
+    for k in range(weights.size):
+        if weights[k] > 0.0:
+            chosen = k
+            pick -= weights[k]
+            if pick < 0.0:
+                break
+    return chosen
+
+
 def seed_state(seed: int) -> np.ndarray:
     """A non-zero xorshift state from any integer seed (numpy's SeedSequence hashing)."""
     state = np.random.SeedSequence(int(seed)).generate_state(1, dtype=np.uint64)
@@ -318,14 +332,7 @@ def _walk(free, width, height, start, goal, h, tau, alpha, beta, rng, stamp, ant
             if n == 0:
                 return 0
             continue
-        pick = _uniform(rng) * total
-        chosen = -1
-        for k in range(8):
-            if weights[k] > 0.0:
-                chosen = k
-                pick -= weights[k]
-                if pick < 0.0:
-                    break
+        chosen = _roulette(weights, total, rng)
         nxt = (cy + _DY[chosen]) * width + cx + _DX[chosen]
         stamp[nxt] = ant_id
         tour[n] = nxt

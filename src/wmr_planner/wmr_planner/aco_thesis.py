@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from wmr_planner.aco import _COST, _DX, _DY, _can_step, _uniform, seed_state
+from wmr_planner.aco import _COST, _DX, _DY, _can_step, _roulette, seed_state
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import Cell, PlanningGrid
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
@@ -118,14 +118,7 @@ def _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps, stay, 
             total += phi[k]
         if total <= 0.0:
             return 0, np.inf  # walled in: no admissible move
-        pick = _uniform(rng) * total
-        chosen = -1
-        for k in range(9):
-            if phi[k] > 0.0:
-                chosen = k
-                pick -= phi[k]
-                if pick < 0.0:
-                    break
+        chosen = _roulette(phi, total, rng)
         if chosen == 8:
             continue  # stayed: a step spent, no length, nothing appended
         c = (cy + _DY[chosen]) * width + cx + _DX[chosen]
