@@ -234,10 +234,19 @@ def main(argv: list[str] | None = None) -> int:
         ('thesis median <= 50 ms', t_median <= 0.050), ('circles mean <= 1.02', c_mean <= 1.02),
         ('circles median <= 2 s', c_median <= 2.0), ('movingai mean <= 1.02', m_mean <= 1.02),
     ]
-    baseline = [figures(s, 'Ant System (baseline)') for s in (thesis, circles, moving)
-                if s['Ant System (baseline)'].ratios]
-    thesis_aco = [figures(s, 'aco_thesis') for s in (thesis, circles, moving)
-                  if s['aco_thesis'].ratios]
+    suites = {'thesis': thesis, 'circles': circles, 'movingai': moving}
+
+    def beside(key: str, with_time: bool = False) -> str:
+        """Mean ratio (and median time) of another planner on every suite it solved."""
+        parts = []
+        for name, tallies in suites.items():
+            if not tallies[key].ratios:
+                parts.append(f'{name} no successful run')
+                continue
+            mean, _, median = figures(tallies, key)
+            parts.append(f'{name} {mean:.3f}' + (f' ({median:.2f} s)' if with_time else ''))
+        return ', '.join(parts)
+
     print('\nClosing note: default aco raw length / A* optimum, median planning time:')
     print(f'  thesis scenarios: mean {t_mean:.5f}, worst {t_worst:.4f}, median '
           f'{t_median * 1e3:.2f} ms')
@@ -245,11 +254,9 @@ def main(argv: list[str] | None = None) -> int:
           f'{c_median * 1e3:.1f} ms')
     print(f'  Moving AI sample: mean {m_mean:.5f}, worst {m_worst:.4f}, median '
           f'{m_median * 1e3:.2f} ms')
-    print('  aco_thesis (thesis, circles, movingai) mean ratio: '
-          + ', '.join(f'{m:.3f}' for m, _, _ in thesis_aco))
-    print('  PythonRobotics-style Ant System (same suites) mean ratio: '
-          + ', '.join(f'{m:.3f}' for m, _, _ in baseline)
-          + '; median time ' + ', '.join(f'{t:.2f} s' for _, _, t in baseline))
+    print(f"  aco_thesis mean ratio: {beside('aco_thesis')}")
+    print('  PythonRobotics-style Ant System mean ratio (median time): '
+          f"{beside('Ant System (baseline)', with_time=True)}")
     print('  targets: ' + ', '.join(f'{name} {"PASS" if ok else "FAIL"}' for name, ok in checks))
     print(f'  (benchmark wall time {time.perf_counter() - began:.0f} s)')
     return 0
