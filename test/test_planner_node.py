@@ -129,8 +129,9 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
 
     grid = PlanningGrid(scenario.occupancy, robot_radius=0.4)
     optimal = astar.plan(grid, (0, 0), (19, 19)).length
+    answers = {}
     for planner in ('', 'aco', 'aco_thesis', 'astar'):
-        response = ros_probe.call(client, request(planner=planner, seed=3))
+        response = answers[planner] = ros_probe.call(client, request(planner=planner, seed=3))
         assert response.error_code == codes.NONE, response.error_msg
         points = positions(response.path)
         assert points[0] == (1.0, 1.0) and points[-1] == (20.0, 20.0)
@@ -142,6 +143,9 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
             assert response.raw_length == pytest.approx(optimal, abs=1e-9)
         ros_probe.wait_for(lambda: plan_inbox.count() > 0 and
                            positions(plan_inbox.last()) == points, 30.0, '/plan of this request')
+    # '' is the default planner, aco: the same seed gives the same plan
+    assert positions(answers[''].path) == positions(answers['aco'].path)
+    assert answers[''].raw_length == answers['aco'].raw_length
     ros_probe.wait_for(lambda: pheromone_inbox.count() > 0, 30.0, '/planner/pheromone')
     pheromone = np.array(pheromone_inbox.last().data)
     assert pheromone.min() >= 0 and pheromone.max() == 100
@@ -160,6 +164,13 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     nan_resolution = map_message(np.zeros((4, 4), dtype=bool), resolution=math.nan)
     huge = map_message(np.zeros((1, 1), dtype=bool))
     huge.info.width, huge.info.height, huge.data = 2000, 1000, []
+    nan_origin = map_message(np.zeros((4, 4), dtype=bool), origin=(math.nan, 0.0))
+    rotated = map_message(np.zeros((4, 4), dtype=bool))
+    rotated.info.origin.orientation.z, rotated.info.origin.orientation.w = 0.1, math.sqrt(0.99)
+    bad_values = map_message(np.zeros((4, 4), dtype=bool))
+    bad_values.data[5] = 101
+    no_height = map_message(np.zeros((4, 4), dtype=bool))
+    no_height.info.height, no_height.data = 0, []
     cases = [
         (request(planner='bogus'), codes.INVALID_PLANNER, "unknown planner 'bogus'"),
         (request(start=(0.0, 0.0)), codes.START_OUTSIDE_MAP, 'start (0.000, 0.000) m is outside'),
@@ -177,6 +188,15 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
         (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=nan_resolution),
          codes.INVALID_MAP, 'resolution must be a finite number > 0'),
         (request(grid_message=huge), codes.INVALID_MAP, 'exceeds max_cells=1000000'),
+        (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=nan_origin), codes.INVALID_MAP,
+         'map origin must be finite'),
+        (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=rotated), codes.INVALID_MAP,
+         'rotated map origins are not supported'),
+        (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=bad_values), codes.INVALID_MAP,
+         'map values must be -1 (unknown) or 0..100'),
+        (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=no_height), codes.INVALID_MAP,
+         'map width and height must be > 0'),
+        (request(goal=(math.nan, math.nan)), codes.GOAL_OUTSIDE_MAP, 'not a finite position'),
         (request(use_start=False), codes.UNKNOWN, 'no odometry has arrived on /odom'),
         (request(frame='base_link'), codes.START_OUTSIDE_MAP, "frame 'base_link'"),
     ]
@@ -193,6 +213,8 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     assert not rejected.successful and 'default_planner must be one of' in rejected.reason
     rejected = set_parameter(ros_probe, parameters, 'map_yaml', '/nonexistent/map.yaml')
     assert not rejected.successful and 'does not exist' in rejected.reason
+    rejected = set_parameter(ros_probe, parameters, 'max_cells', 399)  # the own map has 400
+    assert not rejected.successful and 'exceeds max_cells=399' in rejected.reason
     assert set_parameter(ros_probe, parameters, 'max_planning_time', 0.001).successful
     maze = np.zeros((300, 300), dtype=bool)
     maze[150, :-2] = True  # A* must search half the map before it finds the gap
