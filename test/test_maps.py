@@ -158,6 +158,28 @@ def test_unreadable_files_are_invalid_maps(tmp_path: Path) -> None:
         load_map_yaml(write_yaml(tmp_path / 'map.yaml', 'garbage.pgm'))
 
 
+def test_images_over_max_cells_are_refused_before_decoding(tmp_path: Path) -> None:
+    (tmp_path / 'big.pgm').write_bytes(b'P5\n3000 2000\n255\n')  # 6e6 pixels announced, none sent
+    yaml_path = write_yaml(tmp_path / 'big.yaml', 'big.pgm')
+    with pytest.raises(InvalidMap, match=r'3000 x 2000 = 6000000 cells exceeds max_cells=1000000'):
+        load_map_yaml(yaml_path, max_cells=1_000_000)
+    with pytest.raises(InvalidMap, match='could not be read'):
+        load_map_yaml(yaml_path)  # no limit: decoding finds the file truncated
+    (tmp_path / 'bomb.pgm').write_bytes(b'P5\n30000 20000\n255\n')  # over PIL's bomb limit
+    with pytest.raises(InvalidMap, match='could not be read: .*decompression bomb'):
+        load_map_yaml(write_yaml(tmp_path / 'bomb.yaml', 'bomb.pgm'))
+    write_pgm(tmp_path / 'map.pgm', IMAGE)
+    assert load_map_yaml(write_yaml(tmp_path / 'map.yaml', 'map.pgm'), max_cells=6).width == 3
+
+
+def test_scale_mode_with_negate(tmp_path: Path) -> None:
+    # negate: occ = shade; 140 -> 0.549 -> (0.549 - 0.25) / 0.4 * 100 = 74.75 -> 75;
+    # 51 -> 0.2 -> 0; 200 -> 0.784 -> 100
+    write_pgm(tmp_path / 'map.pgm', [[140, 51, 200]])
+    grid = load_map_yaml(write_yaml(tmp_path / 'map.yaml', 'map.pgm', mode='scale', negate=1))
+    np.testing.assert_array_equal(grid.data, [[75, 0, 100]])
+
+
 def test_movingai_map_rows_are_flipped() -> None:
     text = 'type octile\nheight 2\nwidth 3\nmap\n@..\n.GT\n'
     grid = parse_movingai_map(text)

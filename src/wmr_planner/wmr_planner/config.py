@@ -167,7 +167,7 @@ def build_grid(config: PlannerConfig) -> PlanningGrid:
         InvalidMap: unreadable map file, or more cells than ``max_cells``.
     """
     if config.map_yaml:
-        occupancy = load_map_yaml(config.map_yaml)
+        occupancy = load_map_yaml(config.map_yaml, config.max_cells)
     else:
         occupancy = thesis_scenario(config.obstacles, config.scenario_seed).occupancy
     return planning_grid(occupancy, config)

@@ -121,12 +121,20 @@ def image_to_occupancy(pixels: np.ndarray, mode: str = 'trinary', negate: bool =
     return np.ascontiguousarray(cells[::-1].astype(np.int8))
 
 
-def _read_image(path: Path) -> np.ndarray:
-    """Pixels of an image file on 0..1: (rows, cols) or (rows, cols, channels)."""
+def _read_image(path: Path, max_cells: int | None = None) -> np.ndarray:
+    """Pixels of an image file on 0..1: (rows, cols) or (rows, cols, channels).
+
+    An image of more than ``max_cells`` pixels is refused from its header, before its pixels
+    are decoded (so a huge map file cannot exhaust memory).
+    """
     from PIL import Image, UnidentifiedImageError
 
     try:
         with Image.open(path) as image:
+            width, height = image.size
+            if max_cells is not None and width * height > max_cells:
+                raise InvalidMap(f"map image '{path}' of {width} x {height} = {width * height} "
+                                 f'cells exceeds max_cells={max_cells}')
             image.load()
             if image.mode in ('I;16', 'I;16B', 'I;16L', 'I'):
                 return np.asarray(image, dtype=float) / 65535.0
@@ -139,15 +147,16 @@ def _read_image(path: Path) -> np.ndarray:
             return np.asarray(converted, dtype=float) / 255.0
     except FileNotFoundError:
         raise InvalidMap(f"map image '{path}' does not exist") from None
-    except (UnidentifiedImageError, OSError, ValueError) as error:
+    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError) as error:
         raise InvalidMap(f"map image '{path}' could not be read: {error}") from None
 
 
-def load_map_yaml(path: str | os.PathLike[str]) -> OccupancyGrid:
+def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) -> OccupancyGrid:
     """Load a Nav2 map_server map (YAML + PGM/PNG/...) as an :class:`OccupancyGrid`.
 
     Raises:
-        InvalidMap: missing or malformed keys, unreadable image, rotated origin.
+        InvalidMap: missing or malformed keys, unreadable image, rotated origin, an image of
+            more than ``max_cells`` pixels (None = no limit).
     """
     path = Path(path)
     try:
@@ -184,7 +193,8 @@ def load_map_yaml(path: str | os.PathLike[str]) -> OccupancyGrid:
     negate = _yaml_value(doc, 'negate', bool, str(path))
     mode = str(doc.get('mode', 'trinary'))
     image_path = Path(image) if os.path.isabs(image) else path.parent / image
-    cells = image_to_occupancy(_read_image(image_path), mode, negate, occupied_thresh, free_thresh)
+    cells = image_to_occupancy(_read_image(image_path, max_cells), mode, negate, occupied_thresh,
+                               free_thresh)
     return OccupancyGrid(cells, resolution, (origin[0], origin[1]))
 
 
