@@ -17,7 +17,8 @@ from wmr_planner.grid import (FREE, OCCUPIED, UNKNOWN, OccupancyGrid, PlanningGr
 
 CORE_MODULES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
                 'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',
-                'wmr_planner.config', 'wmr_planner.errors', 'wmr_planner.thesis_tables']
+                'wmr_planner.config', 'wmr_planner.errors', 'wmr_planner.result',
+                'wmr_planner.thesis_tables']
 
 
 def test_cores_import_without_rclpy() -> None:

@@ -21,7 +21,7 @@ import warnings
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
 from numba.core.errors import NumbaWarning
@@ -123,10 +123,8 @@ def path_message(points: np.ndarray, goal_orientation, stamp) -> Path:
     return path
 
 
-def unit_quaternion(q):
+def unit_quaternion(q: Quaternion) -> Quaternion:
     """The quaternion normalised, or the identity if it is zero or not finite."""
-    from geometry_msgs.msg import Quaternion
-
     values = (q.x, q.y, q.z, q.w)
     norm = math.sqrt(sum(v * v for v in values)) if all(math.isfinite(v) for v in values) else 0.0
     if norm < 1e-9:
