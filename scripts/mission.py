@@ -98,6 +98,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error('--real-time-factor must be a positive number')
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         parser.error('--time-limit must be a positive number')
+    if not all(math.isfinite(v) for v in args.start):
+        parser.error('--start must be a finite position: the robot starts there')
     if args.map is not None and not Path(args.map).is_file():
         parser.error(f'--map {args.map}: no such file')
     if args.out is not None and (Path(args.out) / 'bag').exists():
@@ -133,7 +135,9 @@ def output_directory(args: argparse.Namespace) -> Path:
 def node_specs(args: argparse.Namespace, out: Path) -> list[dict[str, Any]]:
     """The graph: (package, executable, node name, parameters) of every process."""
     sim = {'use_sim_time': True}
-    planner = dict(sim, default_planner=args.planner)
+    # the planner is chosen per request (planner_id), so an unknown name comes back from the
+    # service as INVALID_PLANNER instead of stopping the node at start-up
+    planner = dict(sim)
     if args.map:
         planner['map_yaml'] = str(Path(args.map).resolve())
     else:

@@ -113,7 +113,7 @@ def test_mission_on_a_map_without_obstacles(ros_domain: int, tmp_path: Path) -> 
 
 
 @pytest.mark.parametrize('case', ['goal_in_obstacle', 'goal_outside_map', 'goal_unreachable',
-                                  'goal_nan', 'unknown_law'])
+                                  'goal_nan', 'unknown_law', 'unknown_planner'])
 def test_bad_requests_are_reported(case: str, ros_domain: int, tmp_path: Path) -> None:
     if case == 'goal_in_obstacle':
         x, y = _occupied_cell_centre(5, 1)
@@ -125,6 +125,8 @@ def test_bad_requests_are_reported(case: str, ros_domain: int, tmp_path: Path) -
         args, status, expected = ['--map', str(map_yaml)], 4, 'NO_VALID_PATH (208)'
     elif case == 'goal_nan':
         args, status, expected = ['--goal', 'nan', '5'], 4, 'GOAL_OUTSIDE_MAP (204)'
+    elif case == 'unknown_planner':
+        args, status, expected = ['--planner', 'dijkstra'], 4, 'INVALID_PLANNER (201)'
     else:
         args, status, expected = ['--law', 'f9m'], 3, "rejected law 'f9m'"
     code, output, summary = run_mission(ros_domain, tmp_path / 'run', *args, '--no-plots')
