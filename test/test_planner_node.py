@@ -247,6 +247,19 @@ def test_twenty_concurrent_clients(graph, ros_probe) -> None:
     clients = [ros_probe.node.create_client(PlanPath, 'plan_path') for _ in goals]
     for client in clients:
         assert client.wait_for_service(timeout_sec=30.0)
+        # One answered request per client first: wait_for_service can report a server whose
+        # response writer has not yet matched this client's reader (DDS discovery is
+        # asymmetric), and a response sent then is lost. After this, every reply path exists,
+        # so the burst below tests the server: all 20 in flight at once, none lost.
+        # (the warm-up itself re-sends a request whose response was lost that way).
+        for _attempt in range(10):
+            future = client.call_async(request(goal=(1.0, 1.0), planner='astar'))
+            try:
+                ros_probe.wait_for(future.done, 5.0, 'a warm-up response')
+                break
+            except AssertionError:
+                client.remove_pending_request(future)
+        assert future.done() and future.result().error_code == PlanPath.Response.NONE
     planners = ['aco', 'astar', 'aco_thesis', '']
     futures = [client.call_async(request(goal=grid.cell_to_world(goal),
                                          planner=planners[k % 4], seed=k))
