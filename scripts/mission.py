@@ -242,15 +242,29 @@ class MissionMonitor(Node):
                 raise MissionError(EXIT_GRAPH, f'graph did not come up in {timeout:g} s: {what}')
             self.spin_for(0.1)
 
-    def call(self, client, request, timeout: float, what: str):
-        future = client.call_async(request)
+    def call(self, client, request, timeout: float, what: str, attempt: float = 20.0):
+        """Call a service; re-send a request left unanswered for ``attempt`` seconds.
+
+        A new client can see a server before the server's response writer has matched the
+        client (DDS discovery is asymmetric), and a response sent then is lost. Every request
+        the mission sends is idempotent, so it is simply sent again.
+        """
         deadline = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() > deadline:
-                client.remove_pending_request(future)
-                raise MissionError(EXIT_GRAPH, f'{what}: no response in {timeout:g} s')
-            rclpy.spin_once(self, timeout_sec=0.05)
-        return future.result()
+        while True:
+            future = client.call_async(request)
+            resend = time.monotonic() + attempt
+            while not future.done():
+                now = time.monotonic()
+                if now > deadline:
+                    client.remove_pending_request(future)
+                    raise MissionError(EXIT_GRAPH, f'{what}: no response in {timeout:g} s')
+                if now > resend:
+                    client.remove_pending_request(future)
+                    self.progress(f'{what}: no response in {attempt:g} s, sending again')
+                    break
+                rclpy.spin_once(self, timeout_sec=0.05)
+            else:
+                return future.result()
 
     def set_parameter(self, client, node: str, parameter: Parameter) -> SetParametersResult:
         """Set one parameter as `ros2 param set` would; return the node's verdict."""
