@@ -84,6 +84,16 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Itera
     setattr(item, f'rep_{report.when}', report)
 
 
+class CapturedPublisher:
+    """Stands in for a node's publisher in in-process node tests: keeps what is published."""
+
+    def __init__(self) -> None:
+        self.messages: list = []
+
+    def publish(self, msg) -> None:
+        self.messages.append(msg)
+
+
 class RosProbe:
     """An rclpy node in the test process, in the graph's domain, spun in a thread."""
 

@@ -17,6 +17,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from wmr_msgs.msg import WheelSpeeds
 
+from conftest import CapturedPublisher
 from wmr_sim.motor import DcMotor
 from wmr_sim.motor_node import MotorNode, side_from
 from wmr_sim.params import THESIS_ROBOT
@@ -29,22 +30,13 @@ def at(nanoseconds: int) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-class Captured:
-    """Stands in for the JointState publisher."""
-
-    def __init__(self) -> None:
-        self.messages = []
-
-    def publish(self, msg) -> None:
-        self.messages.append(msg)
-
 
 @pytest.fixture
 def motor(ros_domain: int):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain)
     node = MotorNode(context=context, parameter_overrides=[Parameter('side', value='right')])
-    node.joint_pub = Captured()
+    node.joint_pub = CapturedPublisher()
     yield node
     node.destroy_node()
     rclpy.try_shutdown(context=context)

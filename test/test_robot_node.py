@@ -13,20 +13,12 @@ import rclpy
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from conftest import CapturedPublisher
 from wmr_sim.robot_node import RobotNode
 
 TICK = 10_000_000  # [ns] clock_period default
 SEPARATION, RADIUS = 0.5, 0.1  # [m] the defaults (config/thesis_robot.yaml)
 
-
-class Captured:
-    """Stands in for a publisher."""
-
-    def __init__(self) -> None:
-        self.messages = []
-
-    def publish(self, msg) -> None:
-        self.messages.append(msg)
 
 
 @pytest.fixture
@@ -36,7 +28,8 @@ def robot(ros_domain: int):
     node = RobotNode(context=context, parameter_overrides=[
         Parameter('x', value=1.0), Parameter('y', value=-2.0), Parameter('theta', value=0.3),
         Parameter('publish_rate', value=100.0)])
-    node.odom_pub, node.wheel_speeds_pub, node.clock_pub = Captured(), Captured(), Captured()
+    node.odom_pub, node.wheel_speeds_pub, node.clock_pub = (
+        CapturedPublisher(), CapturedPublisher(), CapturedPublisher())
     yield node
     node.destroy_node()
     rclpy.try_shutdown(context=context)
