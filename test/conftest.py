@@ -106,17 +106,22 @@ class RosProbe:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.errors: list[str] = []  # exceptions raised while spinning (callbacks, takes)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
         from rclpy.executors import ExternalShutdownException
 
-        try:
-            while self.context.ok():
+        while self.context.ok():
+            try:
                 self.executor.spin_once(timeout_sec=0.05)
-        except (ExternalShutdownException, Exception):  # context shut down under us
-            pass
+            except ExternalShutdownException:
+                return
+            except Exception as error:  # noqa: BLE001 - kept, shown by wait_for, spin goes on
+                if not self.context.ok():
+                    return  # the context was shut down under us
+                self.errors.append(f'{type(error).__name__}: {error}')
 
     def wait_for(self, predicate: Callable[[], bool], timeout: float,
                  what: str = 'condition') -> None:
@@ -126,7 +131,8 @@ class RosProbe:
             if predicate():
                 return
             time.sleep(0.02)
-        raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+        errors = f'; the probe\'s executor raised: {self.errors[-3:]}' if self.errors else ''
+        raise AssertionError(f'timed out after {timeout} s waiting for {what}{errors}')
 
     def wait_for_nodes(self, names: list[str], timeout: float = 20.0) -> None:
         """Wait until every node name (without namespace) is visible in the graph."""

@@ -203,6 +203,12 @@ def test_recorder_interrupted_mid_run_leaves_a_complete_bag(graph, ros_probe, tm
     mission = MissionProbe(ros_probe)
     ros_probe.wait_for_nodes(list(processes), timeout=TIMEOUT)
     drive_until_moving(mission)
+    # the recorder finds topics as they appear: wait until it has subscribed to the planner's
+    # latched ones (the controller and the recorder on /waypoints; only the recorder on /map)
+    node = ros_probe.node
+    ros_probe.wait_for(lambda: node.count_subscribers('/waypoints') >= 2
+                       and node.count_subscribers('/map') >= 1, TIMEOUT,
+                       'the recorder subscribed to /map and /waypoints')
     mission.wait_sim(1.0)
 
     assert processes['record'].stop(timeout=20.0) == 0  # SIGINT

@@ -323,6 +323,11 @@ def main(args=None) -> int:
     except (ValueError, ParameterException) as error:  # bad start-up parameters
         rclpy.logging.get_logger('planner').fatal(f'invalid parameters: {error}')
         return 1
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # the executor can fail to build its wait set while SIGINT shuts the context down
+        # (rclpy's RCLError is a RuntimeError): a clean exit all the same
     finally:
         if node is not None:
             node.destroy_node()
