@@ -148,6 +148,36 @@ def test_ros2_run_layout(package: str, executable: str) -> None:
     assert (prefix / 'share' / package / 'package.xml').is_file()
 
 
+# Python import name -> the rosdep key a package.xml declares for it.
+ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'numba': 'python3-numba',
+               'matplotlib': 'python3-matplotlib', 'zstandard': 'python3-zstandard',
+               'PIL': 'python3-pil'}
+
+
+def _imported_top_level_names(package: str) -> set[str]:
+    import ast
+    import sys
+
+    names: set[str] = set()
+    for source in (REPO_ROOT / 'src' / package / package).glob('*.py'):
+        for node in ast.walk(ast.parse(source.read_text())):
+            if isinstance(node, ast.Import):
+                names.update(alias.name.split('.')[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module.split('.')[0])
+    return {name for name in names
+            if name not in sys.stdlib_module_names and name not in ('__future__', package)}
+
+
+@pytest.mark.parametrize('package', ['wmr_sim', 'wmr_control', 'wmr_planner'])
+def test_package_xml_declares_every_import(package: str) -> None:
+    """rosdep installs what package.xml names: each imported package must be declared."""
+    xml = (REPO_ROOT / 'src' / package / 'package.xml').read_text()
+    declared = set(re.findall(r'<(?:exec_)?depend>([^<]+)</(?:exec_)?depend>', xml))
+    needed = {ROSDEP_KEYS.get(name, name) for name in _imported_top_level_names(package)}
+    assert needed - declared == set(), f'{package}/package.xml lacks {sorted(needed - declared)}'
+
+
 def test_readme_shows_the_two_commands_and_ci_runs_one() -> None:
     assert re.search(r'^make run$', README, flags=re.MULTILINE)
     assert re.search(r'^make test$', README, flags=re.MULTILINE)
