@@ -79,6 +79,12 @@ def _skfuzzy_simulation(base: RuleBase, controller):
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
 
 
+def _snap(values: np.ndarray, low: float, high: float) -> np.ndarray:
+    """values moved to the nearest of the 1001 universe points skfuzzy samples."""
+    step = (high - low) / 1000
+    return low + np.clip(np.round((values - low) / step), 0, 1000) * step
+
+
 def bench_rule_base(base: RuleBase, budget: float, rng: np.random.Generator) -> dict:
     controller = build_controller(base, DISTANCE_MAX)
     distance = rng.uniform(0.0, DISTANCE_MAX, BATCH)
@@ -95,19 +101,25 @@ def bench_rule_base(base: RuleBase, budget: float, rng: np.random.Generator) -> 
     batch_rate = BATCH * _rate(lambda: controller.infer_batch(distance, heading), budget)
 
     simulation = _skfuzzy_simulation(base, controller)
+    # skfuzzy interpolates its sampled terms linearly between universe points, an error of up
+    # to 2e-3 m/s near F7M's peaks (test_fuzzy.py); on the points themselves it is exact, so
+    # the agreement is measured there: the sample snapped to its nearest universe point.
+    distance_grid = _snap(distance, controller.distance.low, controller.distance.high)
+    heading_grid = _snap(heading, controller.heading.low, controller.heading.high)
     reference = []
 
     def skfuzzy_single() -> None:
         k = next(samples) % BATCH
-        simulation.input['distance'] = distance[k]
-        simulation.input['heading'] = heading[k]
+        simulation.input['distance'] = distance_grid[k]
+        simulation.input['heading'] = heading_grid[k]
         simulation.compute()
         reference.append((k, simulation.output['left'], simulation.output['right']))
 
     skfuzzy_rate = _rate(skfuzzy_single, budget, minimum=3)
-    k, left, right = reference[-1]
-    mine = controller.infer(distance[k], heading[k])
-    agreement = max(abs(mine.left - left), abs(mine.right - right))
+    agreement = 0.0
+    for k, left, right in reference:  # every sample skfuzzy computed, not one
+        mine = controller.infer(distance_grid[k], heading_grid[k])
+        agreement = max(agreement, abs(mine.left - left), abs(mine.right - right))
     return {'rules': len(base.heading_terms) * len(base.distance_terms), 'single': single_rate,
             'batch': batch_rate, 'skfuzzy': skfuzzy_rate, 'agreement': agreement}
 
@@ -145,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{name:5s} {row["rules"]:5d} {row["single"]:13,.0f} {row["batch"]:13,.0f} '
               f'{row["skfuzzy"]:10,.1f} {row["single"] / row["skfuzzy"]:10,.0f} '
               f'{row["batch"] / row["skfuzzy"]:10,.0f} {row["agreement"]:10.1e}')
+    print('|diff|: max over every sample skfuzzy computed, inputs on its 1001-point universes')
     seconds = bench_reproduction()
     print(f'table 4.6 reproduction, 45 runs: {seconds:.1f} s (target <= 60 s)')
     f7m = results['F7M']
