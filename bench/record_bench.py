@@ -192,15 +192,20 @@ def round_trip(graph, workdir: Path) -> dict:
     wait_for(lambda: not replay.alive(), 120.0, 'the replay')
     recorder.stop(timeout=30.0)
     original, again = BagReader(first), BagReader(second)
-    offsets, identical = [], True
+    received, sent, identical = [], [], True
     for topic in original.topics:
         a, b = list(original.messages([topic])), list(again.messages([topic]))
         identical &= [m.data for m in a] == [m.data for m in b]
-        offsets += [y.log_time - x.log_time for x, y in zip(a, b)]
-    deviation = np.abs(np.array(offsets) - np.median(offsets)) * 1e-9
-    return {'messages': len(offsets), 'identical': identical,
-            'median': float(np.median(deviation)), 'p90': float(np.percentile(deviation, 90)),
-            'max': float(deviation.max())}
+        received += [y.log_time - x.log_time for x, y in zip(a, b)]
+        sent += [y.publish_time - x.log_time for x, y in zip(a, b)]
+    result = {'messages': len(received), 'identical': identical}
+    # sent: replay's publish times (the second bag's publish time); received: the second
+    # recording's receive times, which add the delivery to the recorder
+    for name, offsets in (('sent', sent), ('received', received)):
+        deviation = np.abs(np.array(offsets) - np.median(offsets)) * 1e-9
+        result[name] = {'median': float(np.median(deviation)),
+                        'p90': float(np.percentile(deviation, 90)), 'max': float(deviation.max())}
+    return result
 
 
 def main(quick: bool = False) -> int:
@@ -238,9 +243,12 @@ def main(quick: bool = False) -> int:
         print('\n3. round trip (record, replay while recording), mission mix, 2 s')
         trip = round_trip(graph, workdir)
         print(f'  {trip["messages"]} messages, payloads identical: {trip["identical"]}; '
-              f'relative timing deviation median {trip["median"] * 1e3:.2f} ms, 90th '
-              f'percentile {trip["p90"] * 1e3:.2f} ms, max {trip["max"] * 1e3:.2f} ms '
-              f'(target 5 ms)')
+              'relative timing deviation (target 5 ms):')
+        for name, what in (('sent', 'replay publish times'),
+                           ('received', 'second recording receive times')):
+            d = trip[name]
+            print(f'    {what:31s} median {d["median"] * 1e3:.2f} ms, 90th percentile '
+                  f'{d["p90"] * 1e3:.2f} ms, max {d["max"] * 1e3:.2f} ms')
     return 0
 
 

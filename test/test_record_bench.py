@@ -26,5 +26,7 @@ def test_quick_benchmark_prints_throughput_cpu_share_and_round_trip():
     assert re.search(r'recorder CPU share [\d.]+% of one core \([\d.]+ x the bare subscriber',
                      out), out
     trip = re.search(r'(\d+) messages, payloads identical: (\w+); relative timing deviation '
+                     r'\(target 5 ms\):\n +replay publish times +median [\d.]+ ms, 90th '
+                     r'percentile [\d.]+ ms, max [\d.]+ ms\n +second recording receive times +'
                      r'median [\d.]+ ms, 90th percentile [\d.]+ ms, max [\d.]+ ms', out)
     assert trip and trip.group(2) == 'True' and int(trip.group(1)) == 1800, out

@@ -22,10 +22,11 @@ from test_record import NOT_ROSOUT, published_counts, start_publisher, wait_for_
 from wmr_sim.bag import BagReader, BagWriter, QosProfile
 
 ROUND_TRIP_TIMING = 5e-3  # [s]
-# Log times are receive times in two recordings, each carrying the operating system's scheduling
-# noise; on a loaded shared machine single messages arrive tens of ms late. So the test asserts
-# the 5 ms on 90 % of the messages, a median within 1 ms, and no message off by 50 ms;
-# bench/record_bench.py measures the whole distribution on a quiet machine.
+# Every message is replayed within the 5 ms of its recorded timing (the second bag's publish
+# times, stamped by the replay's middleware). The second recording's receive times add one
+# delivery through the operating system's scheduler, where on a loaded shared machine a single
+# message arrives tens of ms late: there the 5 ms is asserted on 90 % of the messages, a median
+# within 1 ms, and no message off by 50 ms; bench/record_bench.py prints both distributions.
 
 
 def test_round_trip_gives_the_same_payloads_in_the_same_order_and_timing(
@@ -50,20 +51,38 @@ def test_round_trip_gives_the_same_payloads_in_the_same_order_and_timing(
     original, again = BagReader(first), BagReader(second)
     assert set(again.topics) == set(original.topics)
     assert {'/clock', '/map', '/odom', '/controller/state'} <= set(original.topics)
-    offsets = []
+    received, sent = [], []
     for topic in original.topics:
         recorded = list(original.messages([topic]))
         replayed = list(again.messages([topic]))
         assert [m.data for m in replayed] == [m.data for m in recorded], topic
-        offsets += [b.log_time - a.log_time for a, b in zip(recorded, replayed)]
-    offsets = np.array(offsets) * 1e-9
-    deviation = np.abs(offsets - np.median(offsets))
-    shown = (f'relative timing deviation: median {np.median(deviation) * 1e3:.2f} ms, '
-             f'90th percentile {np.percentile(deviation, 90) * 1e3:.2f} ms, '
-             f'max {deviation.max() * 1e3:.2f} ms')
-    assert np.percentile(deviation, 90) <= ROUND_TRIP_TIMING, shown
-    assert np.median(deviation) <= 1e-3, shown
-    assert deviation.max() <= 10 * ROUND_TRIP_TIMING, shown
+        received += [b.log_time - a.log_time for a, b in zip(recorded, replayed)]
+        sent += [b.publish_time - a.log_time for a, b in zip(recorded, replayed)]
+    # sent: when replay published each message (its DDS source timestamp, the second bag's
+    # publish time) against the recorded log time it replays: replay's own timing.
+    sent_deviation = _deviation(sent)
+    # received: the second recording's receive times against the first's: replay's timing plus
+    # the delivery to the second recorder, which carries the machine's scheduling noise.
+    received_deviation = _deviation(received)
+    shown = (f'replay timing: {_stats(sent_deviation)}; '
+             f'receive-time round trip: {_stats(received_deviation)}')
+    print(shown)
+    assert sent_deviation.max() <= ROUND_TRIP_TIMING, shown
+    assert np.percentile(received_deviation, 90) <= ROUND_TRIP_TIMING, shown
+    assert np.median(received_deviation) <= 1e-3, shown
+    assert received_deviation.max() <= 10 * ROUND_TRIP_TIMING, shown
+
+
+def _deviation(offsets_ns: list[int]) -> np.ndarray:
+    """|offset - median offset| [s]: timing relative to the replay's start."""
+    offsets = np.array(offsets_ns) * 1e-9
+    return np.abs(offsets - np.median(offsets))
+
+
+def _stats(deviation: np.ndarray) -> str:
+    return (f'median {np.median(deviation) * 1e3:.2f} ms, 90th percentile '
+            f'{np.percentile(deviation, 90) * 1e3:.2f} ms, max {deviation.max() * 1e3:.2f} ms '
+            f'over {deviation.size} messages')
 
 
 def write_odometry_bag(directory):
@@ -181,3 +200,20 @@ def test_a_start_offset_beyond_the_end_is_an_error(graph, ros_probe, synthetic_b
     assert 'start_offset 2.5 s is beyond the end of' in replay.output()
     assert 'its messages span 1.980 s' in replay.output()
     assert 'Traceback' not in replay.output()
+
+
+def test_schedule_starts_its_clock_when_the_first_message_is_in_hand():
+    """Reading the first chunk takes time; it must not make the first message late."""
+    from wmr_sim.bag import BagMessage
+    from wmr_sim.replay_node import schedule
+
+    now = [100.0]
+
+    def messages():
+        now[0] += 0.25  # the first chunk is read and decompressed
+        for k in range(3):
+            log_time = 5_000_000_000 + k * 20_000_000
+            yield BagMessage('/odom', 'nav_msgs/msg/Odometry', b'', log_time, log_time, k)
+
+    times = [wall for wall, _ in schedule(messages(), 5_000_000_000, 2.0, clock=lambda: now[0])]
+    assert times == pytest.approx([100.25, 100.26, 100.27], abs=1e-12)

@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -84,9 +84,17 @@ def _check_start_offset(reader: BagReader, start_offset: float) -> None:
 
 
 def schedule(messages: Iterator[BagMessage], first_log_time: int, rate: float,
-             wall_start: float) -> Iterator[tuple[float, BagMessage]]:
-    """``(wall time [s] to publish at, message)``: recorded log-time spacing divided by rate."""
+             clock: Callable[[], float] = time.monotonic) -> Iterator[tuple[float, BagMessage]]:
+    """``(wall time [s] to publish at, message)``: recorded log-time spacing divided by rate.
+
+    The wall clock is read once the first message is in hand: reading and decompressing the
+    first chunk takes milliseconds, which would otherwise make the first message late against
+    all the others.
+    """
+    wall_start = None
     for message in messages:
+        if wall_start is None:
+            wall_start = clock()
         yield wall_start + (message.log_time - first_log_time) / 1e9 / rate, message
 
 
@@ -271,8 +279,7 @@ class ReplayNode(Node):
         gc.freeze()
         gc.disable()
         try:
-            for wall_time, message in schedule(messages, first_log_time, self.settings.rate,
-                                               time.monotonic()):
+            for wall_time, message in schedule(messages, first_log_time, self.settings.rate):
                 if not _sleep_until(wall_time, self.stop_requested):
                     break
                 if self.clock_publisher is not None and message.log_time != last_clock:
