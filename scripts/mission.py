@@ -36,15 +36,15 @@ from typing import Any
 import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue, SetParametersResult
+from rcl_interfaces.msg import Parameter, SetParametersResult
 from rcl_interfaces.srv import SetParameters
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.parameter import Parameter as ParameterSetting
 from rosgraph_msgs.msg import Clock
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
 
-from wmr_sim.graph import NodeGraph, NodeProcess
+from wmr_sim.graph import NodeGraph
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -171,11 +171,10 @@ ERROR_NAMES = {getattr(PlanPath.Response, name): name for name in dir(PlanPath.R
 
 @dataclass
 class Plan:
-    poses: list[tuple[float, float]]
+    waypoint_count: int
     length: float
     raw_length: float
     planning_time: float
-    iterations: int
 
 
 def _seconds(stamp: Time) -> float:
@@ -190,9 +189,7 @@ class MissionMonitor(Node):
         self.progress = progress
         self.sim_time: float | None = None
         self.state: ControllerState | None = None
-        self.position: tuple[float, float] | None = None
         self.create_subscription(Clock, '/clock', self.clock_callback, 10)
-        self.create_subscription(Odometry, '/odom', self.odom_callback, 10)
         self.create_subscription(ControllerState, '/controller/state', self.state_callback, 10)
         self.plan_client = self.create_client(PlanPath, '/plan_path')
         self.parameter_client = self.create_client(SetParameters, '/controller/set_parameters')
@@ -204,29 +201,25 @@ class MissionMonitor(Node):
     def state_callback(self, message: ControllerState) -> None:
         self.state = message
 
-    def odom_callback(self, message: Odometry) -> None:
-        self.position = (message.pose.pose.position.x, message.pose.pose.position.y)
-
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
             rclpy.spin_once(self, timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
 
     @staticmethod
-    def check_alive(processes: dict[str, NodeProcess]) -> None:
-        for name, process in processes.items():
-            if not process.alive():
-                tail = process.output().strip().splitlines()[-3:]
-                raise MissionError(EXIT_GRAPH, f'node {name} exited with code '
-                                               f'{process.returncode} (log {process.log_path}): '
-                                               + ' | '.join(tail))
+    def check_alive(graph: NodeGraph) -> None:
+        for process in graph.dead():
+            tail = process.output().strip().splitlines()[-3:]
+            raise MissionError(EXIT_GRAPH, f'node {process.label} exited with code '
+                                           f'{process.returncode} (log {process.log_path}): '
+                                           + ' | '.join(tail))
 
-    def wait_for_graph(self, names: list[str], processes: dict[str, NodeProcess],
-                       timeout: float) -> None:
+    def wait_for_graph(self, graph: NodeGraph, timeout: float) -> None:
         """Wait until every node is visible, /plan_path is served and /clock runs."""
         began = time.monotonic()
+        names = [process.label for process in graph.processes]
         while True:
-            self.check_alive(processes)
+            self.check_alive(graph)
             visible = {name for name, _ns in self.get_node_names_and_namespaces()}
             missing = [name for name in names if name not in visible]
             ready = (not missing and self.plan_client.service_is_ready()
@@ -234,7 +227,7 @@ class MissionMonitor(Node):
                      and self.robot_client.service_is_ready() and self.sim_time is not None)
             if ready:
                 self.progress(f'graph up: {len(names)} nodes as separate processes '
-                              f'({", ".join(f"{n} pid {processes[n].pid}" for n in names)})')
+                              f'({", ".join(f"{p.label} pid {p.pid}" for p in graph.processes)})')
                 return
             if time.monotonic() - began > timeout:
                 what = (f'nodes {missing} not visible' if missing else
@@ -273,9 +266,8 @@ class MissionMonitor(Node):
 
     def set_law(self, law: str) -> None:
         """Set the controller's `law`; an unknown name fails with the controller's reason."""
-        result = self.set_parameter(self.parameter_client, 'controller', Parameter(
-            name='law', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
-                                             string_value=law)))
+        result = self.set_parameter(self.parameter_client, 'controller',
+                                    ParameterSetting('law', value=law).to_parameter_msg())
         if not result.successful:
             raise MissionError(EXIT_LAW, f"the controller rejected law '{law}': {result.reason}")
         self.progress(f'controller law set to {law}')
@@ -288,9 +280,9 @@ class MissionMonitor(Node):
         """
         deadline = time.monotonic() + timeout
         while True:
-            short = {topic: (self.count_subscribers(topic), count)
-                     for topic, count in expected.items()
-                     if self.count_subscribers(topic) < count}
+            have = {topic: self.count_subscribers(topic) for topic in expected}
+            short = {topic: (have[topic], count) for topic, count in expected.items()
+                     if have[topic] < count}
             if not short:
                 return
             if time.monotonic() > deadline:
@@ -300,9 +292,8 @@ class MissionMonitor(Node):
 
     def unpause(self) -> None:
         """Let sim time run: the robot starts paused so that nothing moves before the plan."""
-        result = self.set_parameter(self.robot_client, 'robot', Parameter(
-            name='paused', value=ParameterValue(type=ParameterType.PARAMETER_BOOL,
-                                                bool_value=False)))
+        result = self.set_parameter(self.robot_client, 'robot',
+                                    ParameterSetting('paused', value=False).to_parameter_msg())
         if not result.successful:
             raise MissionError(EXIT_GRAPH, f'the robot refused to unpause: {result.reason}')
 
@@ -328,18 +319,17 @@ class MissionMonitor(Node):
             name = ERROR_NAMES.get(response.error_code, 'UNKNOWN')
             raise MissionError(EXIT_PLAN, f'no plan from {request.planner_id}: {name} '
                                           f'({response.error_code}): {response.error_msg}')
-        poses = [(p.pose.position.x, p.pose.position.y) for p in response.path.poses]
-        return Plan(poses, response.length, response.raw_length,
-                    _seconds(response.planning_time), response.iterations)
+        return Plan(len(response.path.poses), response.length, response.raw_length,
+                    _seconds(response.planning_time))
 
-    def drive(self, processes: dict[str, NodeProcess], time_limit: float) -> float | None:
+    def drive(self, graph: NodeGraph, time_limit: float) -> float | None:
         """Watch /controller/state until the goal is reached; return the sim reach time."""
         started: float | None = None
         last_report = last_clock_change = time.monotonic()
         last_clock = self.sim_time
         while True:
             self.spin_for(0.05)
-            self.check_alive(processes)
+            self.check_alive(graph)
             now = time.monotonic()
             if self.sim_time != last_clock:
                 last_clock, last_clock_change = self.sim_time, now
@@ -398,8 +388,9 @@ def main(argv: list[str] | None = None) -> int:
         monitor = MissionMonitor(progress)
         progress(f'starting the graph in ROS_DOMAIN_ID={domain_id}; output in {out}')
         specs = node_specs(args, out)
-        processes = {spec['name']: graph.start(**spec) for spec in specs}
-        monitor.wait_for_graph([spec['name'] for spec in specs], processes, timeout=60.0)
+        for spec in specs:
+            graph.start(**spec)
+        monitor.wait_for_graph(graph, timeout=60.0)
 
         monitor.set_law(args.law)
         # the A* reference first, so that the last /plan in the bag is the plan driven
@@ -408,16 +399,16 @@ def main(argv: list[str] | None = None) -> int:
         plan = monitor.plan(args, send_waypoints=True)
         summary.update(plan_length=plan.length, raw_length=plan.raw_length,
                        planning_time=plan.planning_time)
-        progress(f'plan ({args.planner}): {len(plan.poses)} waypoints, {plan.length:.2f} m as '
+        progress(f'plan ({args.planner}): {plan.waypoint_count} waypoints, {plan.length:.2f} m as '
                  f'driven, {plan.raw_length:.2f} m on the grid (8-connected optimum '
                  f'{reference.raw_length:.2f} m), planned in {plan.planning_time * 1000:.1f} ms')
         monitor.wait_for_subscribers(
-            {'/clock': 5, '/odom': 4, '/wheel_cmd': 3, '/joint_states': 2, '/waypoints': 2,
+            {'/clock': 5, '/odom': 3, '/wheel_cmd': 3, '/joint_states': 2, '/waypoints': 2,
              '/controller/state': 2}, timeout=30.0)
         monitor.spin_for(0.2)  # the latched plan reaches the controller
         monitor.unpause()
 
-        reach = monitor.drive(processes, time_limit=args.time_limit)
+        reach = monitor.drive(graph, time_limit=args.time_limit)
         summary['reached'] = reach is not None
         summary['reach_time'] = reach
         monitor.spin_for(0.5)  # the robot comes to rest; its last odometry is the final pose
@@ -440,9 +431,6 @@ def main(argv: list[str] | None = None) -> int:
             recorder.stop(timeout=10.0)  # SIGINT: the bag is closed and indexed
         codes = graph.stop_all()
         if monitor is not None:
-            if monitor.position is not None:
-                summary['final_position'] = [round(v, 4) for v in monitor.position]
-                summary['final_distance'] = round(math.dist(monitor.position, args.goal), 4)
             monitor.destroy_node()
         rclpy.try_shutdown()
         crashed = {label: code for label, code in codes.items()
@@ -470,6 +458,11 @@ def main(argv: list[str] | None = None) -> int:
                 summary['reach_time'] = report['reach_time']
             summary['min_clearance'] = report.get('min_clearance')
             summary['distance_travelled'] = report.get('distance_travelled')
+            final = report.get('final_pose')
+            if final is not None:
+                summary['final_position'] = [round(final['x'], 4), round(final['y'], 4)]
+                summary['final_distance'] = round(math.dist((final['x'], final['y']),
+                                                            args.goal), 4)
             summary['plots'] = None if args.no_plots else str(out / 'plots')
             # null: no obstacle cell in the recorded map, nothing to collide with
             clearance = summary['min_clearance']
