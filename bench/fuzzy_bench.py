@@ -19,10 +19,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from wmr_control.rules import RULE_BASES, RuleBase, build_controller
+
+# the skfuzzy reference is test/test_fuzzy.py's: the benchmark times the system the test checks
+sys.path.append(str(Path(__file__).resolve().parent.parent / 'test'))
 
 BATCH = 10_000
 DISTANCE_MAX = 32.0  # [m] the 30x10y universe
@@ -55,30 +59,6 @@ def _rate(function, budget: float, minimum: int = 3) -> float:
     return best
 
 
-def _skfuzzy_simulation(base: RuleBase, controller):
-    from skfuzzy import control as ctrl
-    import skfuzzy
-
-    def variable(kind, name, linguistic):
-        universe = np.linspace(linguistic.low, linguistic.high, 1001)
-        if kind is ctrl.Antecedent:
-            made = kind(universe, name)
-        else:
-            made = kind(universe, name, defuzzify_method='centroid')
-        for label, mf in linguistic.terms:
-            made[label] = skfuzzy.trimf(universe, [mf.a, mf.b, mf.d])
-        return made
-
-    distance = variable(ctrl.Antecedent, 'distance', controller.distance)
-    heading = variable(ctrl.Antecedent, 'heading', controller.heading)
-    right = variable(ctrl.Consequent, 'right', controller.speed)
-    left = variable(ctrl.Consequent, 'left', controller.speed)
-    rules = [ctrl.Rule(heading[h] & distance[d], (right[base.right[i][j]], left[base.left[i][j]]))
-             for i, h in enumerate(base.heading_terms)
-             for j, d in enumerate(base.distance_terms)]
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
-
-
 def _snap(values: np.ndarray, low: float, high: float) -> np.ndarray:
     """values moved to the nearest of the 1001 universe points skfuzzy samples."""
     step = (high - low) / 1000
@@ -100,7 +80,9 @@ def bench_rule_base(base: RuleBase, budget: float, rng: np.random.Generator) -> 
     single_rate = _rate(single, budget)
     batch_rate = BATCH * _rate(lambda: controller.infer_batch(distance, heading), budget)
 
-    simulation = _skfuzzy_simulation(base, controller)
+    from test_fuzzy import skfuzzy_control_system  # test/ is on sys.path (above)
+
+    simulation = skfuzzy_control_system(controller, base)
     # skfuzzy interpolates its sampled terms linearly between universe points, an error of up
     # to 2e-3 m/s near F7M's peaks (test_fuzzy.py); on the points themselves it is exact, so
     # the agreement is measured there: the sample snapped to its nearest universe point.
@@ -126,16 +108,10 @@ def bench_rule_base(base: RuleBase, budget: float, rng: np.random.Generator) -> 
 
 def bench_reproduction() -> float:
     """Wall time [s] of the 45 runs of scripts/reproduce_thesis.py controllers."""
-    from wmr_control.evaluation import run_goal
-    from wmr_control.gains import THESIS_TARGETS
-    from wmr_control.laws import LAW_NAMES
-    from wmr_control.waypoints import FollowerConfig
+    from wmr_control.evaluation import run_thesis_targets
 
     started = time.perf_counter()
-    for target in THESIS_TARGETS:
-        config = FollowerConfig(distance_universe=target.distance_universe)
-        for law in LAW_NAMES:
-            run_goal(law, target.goal, follower_config=config)
+    run_thesis_targets()
     return time.perf_counter() - started
 
 

@@ -18,11 +18,13 @@ import sys
 import time
 from pathlib import Path
 
-from wmr_control.evaluation import Run, reach_time_lower_bound, run_goal
+from wmr_control.evaluation import Run, reach_time_lower_bound, run_thesis_targets
 from wmr_control.gains import THESIS_REACH_TIMES, THESIS_TARGETS, ThesisTarget
 from wmr_control.laws import LAW_NAMES, LAWS
 from wmr_control.waypoints import FollowerConfig
 from wmr_sim.params import THESIS_ROBOT
+
+GOAL_TOLERANCE = FollowerConfig().goal_tolerance  # [m] run_thesis_targets keeps the default
 
 FAMILIES = {
     'conventional': 'P, PI, PID (figs. 4.1-4.3)',
@@ -48,16 +50,6 @@ def _laws(text: str) -> list[str]:
     return laws
 
 
-def run_all(laws: list[str]) -> dict[tuple[str, str], Run]:
-    runs = {}
-    for target in THESIS_TARGETS:
-        config = FollowerConfig(distance_universe=target.distance_universe)
-        for law in laws:
-            runs[law, target.name] = run_goal(law, target.goal, follower_config=config,
-                                              duration=60.0)
-    return runs
-
-
 def _cell(value: float, width: int = 6, digits: int = 2) -> str:
     return f'{"-":>{width}s}' if math.isnan(value) else f'{value:{width}.{digits}f}'
 
@@ -67,7 +59,7 @@ def print_table(runs: dict[tuple[str, str], Run], laws: list[str],
     params = THESIS_ROBOT
     print('Table 4.6 beside wmr: time to reach each target [s] (batch simulator, '
           f'wheel separation {params.wheel_separation:g} m, max wheel speed '
-          f'{params.max_wheel_speed:g} m/s, goal tolerance 0.1 m)')
+          f'{params.max_wheel_speed:g} m/s, goal tolerance {GOAL_TOLERANCE:g} m)')
     print('  wmr: this run; thesis: table 4.6; x bound: wmr / lower bound; '
           '"rest": at rest inside the tolerance disc')
     header = f'{"law":8s}' + ''.join(
@@ -162,14 +154,15 @@ def write_plots(directory: Path, runs: dict[tuple[str, str], Run], laws: list[st
 
 def run(args: argparse.Namespace) -> int:
     try:
-        laws = _laws(getattr(args, 'laws', ','.join(LAW_NAMES)))
+        laws = _laws(args.laws)
     except ValueError as error:
         print(f'reproduce_thesis.py controllers: {error}', file=sys.stderr)
         return 2
     started = time.perf_counter()
-    runs = run_all(laws)
+    runs = run_thesis_targets(laws)
     elapsed = time.perf_counter() - started
-    bounds = {target.name: reach_time_lower_bound(target.goal, params=THESIS_ROBOT)
+    bounds = {target.name: reach_time_lower_bound(target.goal, params=THESIS_ROBOT,
+                                                  tolerance=GOAL_TOLERANCE)
               for target in THESIS_TARGETS}
     print_table(runs, laws, bounds)
     print()
@@ -194,11 +187,3 @@ def run(args: argparse.Namespace) -> int:
         print(f'not reached: {", ".join(failed)}', file=sys.stderr)
         return 1
     return 0
-
-
-if __name__ == '__main__':
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--json', metavar='FILE')
-    parser.add_argument('--plots', metavar='DIR')
-    add_arguments(parser)
-    sys.exit(run(parser.parse_args()))

@@ -44,13 +44,13 @@ def _skfuzzy_mamdani(controller: MamdaniController, base: RuleBase, distance: np
     return crisp['left'], crisp['right']
 
 
-def _skfuzzy_control_system(controller: MamdaniController,
-                            base: RuleBase) -> skfuzzy_control.ControlSystemSimulation:
+def skfuzzy_control_system(controller: MamdaniController,
+                           base: RuleBase) -> skfuzzy_control.ControlSystemSimulation:
     """The same MFs and rules as a skfuzzy ``ControlSystem``: skfuzzy's own Mamdani machinery.
 
     Every variable lives on a 1001-point universe; skfuzzy fuzzifies an input by
     interpolating the sampled terms, ANDs with min, clips and max-aggregates the output
-    terms and takes the centroid.
+    terms and takes the centroid. bench/fuzzy_bench.py times this same system.
     """
     def variable(kind, label, linguistic):
         universe = np.linspace(linguistic.low, linguistic.high, UNIVERSE_POINTS)
@@ -89,7 +89,7 @@ def test_engine_equals_skfuzzy_control_system_with_array_inputs(
     distance = np.linspace(0.0, distance_max, UNIVERSE_POINTS)[
         rng.integers(0, UNIVERSE_POINTS, SAMPLES)]
     heading = np.linspace(-1.0, 1.0, UNIVERSE_POINTS)[rng.integers(0, UNIVERSE_POINTS, SAMPLES)]
-    simulation = _skfuzzy_control_system(controller, base)
+    simulation = skfuzzy_control_system(controller, base)
     simulation.input['distance'] = distance
     simulation.input['heading'] = heading
     simulation.compute()

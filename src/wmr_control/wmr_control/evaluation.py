@@ -20,7 +20,8 @@ Metrics (``RunMetrics``):
 - ``wheel_speed_tv`` [m/s]: total variation of the commanded wheel speeds, sum over
   control steps of |change| of both wheels (how busy the command is).
 
-``reach_time_lower_bound`` is what physics allows (docstring there).
+``run_thesis_targets(laws)`` is the thesis's table 4.6 experiment: every law to each of
+its three targets. ``reach_time_lower_bound`` is what physics allows (docstring there).
 """
 
 from __future__ import annotations
@@ -31,12 +32,15 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from wmr_control.gains import THESIS_TARGETS
+from wmr_control.laws import LAW_NAMES
 from wmr_control.pid import PidGains
-from wmr_control.waypoints import FollowerConfig, WaypointFollower
+from wmr_control.waypoints import FollowerConfig, WaypointFollower, heading_error
 from wmr_sim.batch import SimResult, simulate
 from wmr_sim.params import THESIS_ROBOT, RobotParams
 
-__all__ = ['RunMetrics', 'Run', 'run_goal', 'run_plan', 'score', 'reach_time_lower_bound']
+__all__ = ['RunMetrics', 'Run', 'run_goal', 'run_plan', 'run_thesis_targets', 'score',
+           'reach_time_lower_bound']
 
 AT_REST_SPEED = 1e-3  # [m/s] both wheels slower than this count as at rest
 
@@ -133,9 +137,23 @@ def run_goal(law: str, goal: Sequence[float], **options) -> Run:
     return run_plan(law, [goal], **options)
 
 
+def run_thesis_targets(laws: Sequence[str] = LAW_NAMES) -> dict[tuple[str, str], Run]:
+    """Every law of ``laws`` to each thesis target (table 4.6), by (law, target name).
+
+    Each target is driven from the origin with the thesis's gains for it (tables 4.1,
+    4.3-4.5) and its distance universe (14, 32, 63 m), the default goal tolerance.
+    """
+    runs = {}
+    for target in THESIS_TARGETS:
+        config = FollowerConfig(distance_universe=target.distance_universe)
+        for law in laws:
+            runs[law, target.name] = run_goal(law, target.goal, follower_config=config)
+    return runs
+
+
 def reach_time_lower_bound(goal: Sequence[float], *, params: RobotParams = THESIS_ROBOT,
                            initial_pose: Sequence[float] = (0.0, 0.0, 0.0),
-                           tolerance: float = 0.1) -> float:
+                           tolerance: float = FollowerConfig().goal_tolerance) -> float:
     """A lower bound [s] on the time any law needs to bring the robot within ``tolerance``.
 
     With wheel rim speeds |V_L|, |V_R| <= V_max (fig. 3.14), the robot's speed and turn
@@ -151,12 +169,11 @@ def reach_time_lower_bound(goal: Sequence[float], *, params: RobotParams = THESI
 
     The bound ignores everything a real law must also do (brake, hold a heading).
     """
-    x, y, theta = (float(v) for v in initial_pose)
-    distance = math.hypot(goal[0] - x, goal[1] - y)
+    pose = tuple(float(v) for v in initial_pose)
+    distance = math.dist(pose[:2], goal)
     if distance <= tolerance:
         return 0.0
-    bearing = math.atan2(goal[1] - y, goal[0] - x)
-    turn = abs((bearing - theta + math.pi) % (2.0 * math.pi) - math.pi)
+    turn = abs(heading_error(pose, goal))
     turn = max(0.0, min(turn, math.pi - turn) - math.asin(tolerance / distance))
     travel_time = ((distance - tolerance) + 0.5 * params.wheel_separation * turn) \
         / params.max_wheel_speed
