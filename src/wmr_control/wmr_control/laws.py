@@ -42,8 +42,9 @@ from typing import Optional
 from wmr_control.fuzzy import MamdaniController
 from wmr_control.gains import THESIS_GAINS, ThesisTarget, nearest_thesis_target
 from wmr_control.pid import Pid, PidGains
-from wmr_control.rules import F3M, F5M, F7M, RuleBase, build_controller
+from wmr_control.rules import F3M, F5M, F7M, HEADING_LIMIT, RuleBase, build_controller
 from wmr_control.wheels import WheelSpeedLimiter, WheelSpeeds
+from wmr_sim.params import THESIS_ROBOT
 
 __all__ = [
     'LawSpec',
@@ -65,7 +66,6 @@ class LawSpec:
     rule_base: Optional[RuleBase]
     pid_terms: str  # '', 'p', 'pi' or 'pid'
     family: str     # 'conventional', 'fuzzy', 'fp', 'fpi' or 'fpid'
-    section: str    # where the thesis describes it
 
     @property
     def uses_pid(self) -> bool:
@@ -73,19 +73,14 @@ class LawSpec:
 
 
 def _registry() -> dict[str, LawSpec]:
-    laws = [
-        LawSpec('p', None, 'p', 'conventional', 'section 3.2.1, fig. 3.8, table 4.1'),
-        LawSpec('pi', None, 'pi', 'conventional', 'section 3.2.1, fig. 3.8, table 4.1'),
-        LawSpec('pid', None, 'pid', 'conventional', 'section 3.2.1, eq. 3.29, table 4.1'),
-    ]
-    for base in (F3M, F5M, F7M):
-        laws.append(LawSpec(base.name.lower(), base, '', 'fuzzy',
-                            f'section 3.2.2, {base.source}, table 4.2'))
-    for terms, family, section in (('p', 'fp', 'section 3.2.3.1, table 4.3'),
-                                   ('pi', 'fpi', 'section 3.2.3.2, table 4.4'),
-                                   ('pid', 'fpid', 'section 3.2.3.3, table 4.5')):
+    # conventional: section 3.2.1, fig. 3.8, eq. 3.29, table 4.1
+    laws = [LawSpec(terms, None, terms, 'conventional') for terms in ('p', 'pi', 'pid')]
+    # fuzzy: section 3.2.2, tables 3.1-3.6, table 4.2
+    laws += [LawSpec(base.name.lower(), base, '', 'fuzzy') for base in (F3M, F5M, F7M)]
+    # hybrids: sections 3.2.3.1-3.2.3.3, tables 4.3-4.5
+    for terms, family in (('p', 'fp'), ('pi', 'fpi'), ('pid', 'fpid')):
         for base in (F3M, F5M, F7M):
-            laws.append(LawSpec(f'{base.name.lower()}{terms}', base, terms, family, section))
+            laws.append(LawSpec(f'{base.name.lower()}{terms}', base, terms, family))
     return {law.name: law for law in laws}
 
 
@@ -118,8 +113,8 @@ class LawConfig:
 
     distance_universe: float  # [m] top of the fuzzy distance universe
     gains: Optional[PidGains] = None  # PID gains; None for the pure fuzzy laws
-    heading_universe: float = 1.0  # [rad] fuzzy heading universe is +-this (section 3.2.2.1)
-    max_wheel_speed: float = 6.0  # [m/s] output universe top and wheel limit (fig. 3.14)
+    heading_universe: float = HEADING_LIMIT  # [rad] fuzzy heading universe is +-this
+    max_wheel_speed: float = THESIS_ROBOT.max_wheel_speed  # [m/s] output, limit (fig. 3.14)
 
     def __post_init__(self) -> None:
         for name in ('distance_universe', 'heading_universe', 'max_wheel_speed'):
@@ -215,8 +210,8 @@ class ControlLaw:
 def law_config_for(name: str, target: ThesisTarget, *,
                    distance_universe: Optional[float] = None,
                    gains: Optional[PidGains] = None,
-                   heading_universe: float = 1.0,
-                   max_wheel_speed: float = 6.0) -> LawConfig:
+                   heading_universe: float = LawConfig.heading_universe,
+                   max_wheel_speed: float = LawConfig.max_wheel_speed) -> LawConfig:
     """The thesis's configuration of law ``name`` for one of its targets.
 
     ``distance_universe`` and ``gains`` override the thesis's values (table 4.x gains,

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from wmr_control.fuzzy import MamdaniController, evenly_spaced
+from wmr_sim.params import THESIS_ROBOT
 
 __all__ = [
     'RuleBase',
@@ -29,13 +30,16 @@ __all__ = [
     'F5M',
     'F7M',
     'RULE_BASES',
+    'HEADING_LIMIT',
     'HEADING_UNIVERSE',
     'SPEED_UNIVERSE',
     'build_controller',
 ]
 
-HEADING_UNIVERSE = (-1.0, 1.0)  # [rad] "the angle error was determined at +-1" (section 3.2.2.1)
-SPEED_UNIVERSE = (0.0, 6.0)  # [m/s] "a value of 6 m/s was chosen" (fig. 3.14)
+HEADING_LIMIT = 1.0  # [rad] "the angle error was determined at +-1" (section 3.2.2.1)
+HEADING_UNIVERSE = (-HEADING_LIMIT, HEADING_LIMIT)  # [rad]
+# [m/s] "a value of 6 m/s was chosen" (fig. 3.14)
+SPEED_UNIVERSE = (0.0, THESIS_ROBOT.max_wheel_speed)
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,9 @@ from typing import Optional, Sequence
 
 from wmr_control.laws import ControlLaw, make_law, law_spec
 from wmr_control.pid import PidGains
+from wmr_control.rules import HEADING_LIMIT
 from wmr_control.wheels import STOP, WheelSpeeds
+from wmr_sim.params import THESIS_ROBOT
 
 __all__ = [
     'FollowerConfig',
@@ -79,8 +81,8 @@ class FollowerConfig:
     corner_stop_heading: float = 0.5  # [rad] path following: turn in place beyond this |e|
     goal_slowdown_heading: float = 1.0  # [rad] go to goal: full speed up to this |e|
     goal_stop_heading: float = 1.5  # [rad] go to goal: turn in place beyond this |e|
-    max_wheel_speed: float = 6.0  # [m/s] fig. 3.14
-    heading_universe: float = 1.0  # [rad] fuzzy heading universe +-this
+    max_wheel_speed: float = THESIS_ROBOT.max_wheel_speed  # [m/s] fig. 3.14
+    heading_universe: float = HEADING_LIMIT  # [rad] fuzzy heading universe +-this
     distance_universe: float = 0.0  # [m] fuzzy distance universe; 0 = each leg's distance
     min_distance_universe: float = 1.0  # [m] floor of the automatic distance universe
 

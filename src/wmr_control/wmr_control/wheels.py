@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from wmr_control.fuzzy import WheelSpeeds
+from wmr_sim.params import THESIS_ROBOT
 
 __all__ = ['WheelSpeeds', 'WheelSpeedLimiter', 'STOP']
 
@@ -21,7 +22,7 @@ class WheelSpeedLimiter:
     than the limit. ``saturated`` tells whether the last call had to scale.
     """
 
-    def __init__(self, max_wheel_speed: float = 6.0) -> None:
+    def __init__(self, max_wheel_speed: float = THESIS_ROBOT.max_wheel_speed) -> None:
         if not (math.isfinite(max_wheel_speed) and max_wheel_speed > 0.0):
             raise ValueError(f'max_wheel_speed must be finite and > 0, got {max_wheel_speed}')
         self.max_wheel_speed = max_wheel_speed  # [m/s] fig. 3.14
