@@ -148,6 +148,7 @@ class ControllerNode(Node):
         self._odom_period_ns: Optional[int] = None  # spacing of the last two odometry stamps
         self._pending_plan: Optional[list[tuple[float, float]]] = None
         self._next_step_ns: Optional[int] = None  # sim time of the next control step
+        self._cache_step_parameters()
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -168,6 +169,11 @@ class ControllerNode(Node):
 
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
+
+    def _cache_step_parameters(self) -> None:
+        """The parameters every control step reads, kept on the node (refreshed on change)."""
+        self._period_ns = round(1e9 / self._param('control_rate'))  # [ns] control period
+        self._odom_timeout = self._param('odom_timeout')  # [s]
 
     def _follower_config(self, values: Optional[dict[str, Any]] = None) -> FollowerConfig:
         get = (lambda name: values[name]) if values is not None else self._param
@@ -234,13 +240,13 @@ class ControllerNode(Node):
             self.timer = self.create_timer(1.0 / self._param('control_rate'),
                                            self.timer_callback)
             self._next_step_ns = None
-        config = self._follower_config()
-        if config != self.follower.config:
+        self._cache_step_parameters()
+        config, law, gains = self._follower_config(), self._param('law'), self._gains()
+        law_changed = law != self.follower.law_name or gains != self.follower.gains
+        if config != self.follower.config or law_changed:
             self.follower.config = config
-            self.follower.set_law(self.follower.law_name, self.follower.gains)
-        law, gains = self._param('law'), self._gains()
-        if law != self.follower.law_name or gains != self.follower.gains:
-            self.follower.set_law(law, gains)
+            self.follower.set_law(law, gains)  # one fresh law for the new config and gains
+        if law_changed:
             self.get_logger().info(f'law set to {law}'
                                    + ('' if gains is None else f' with gains {gains}'))
 
@@ -318,7 +324,7 @@ class ControllerNode(Node):
         if self._pose is None or self._pose_stamp_ns is None:
             return  # no odometry: nothing to the wheels (the motors' cmd_timeout stops them)
         now = self.get_clock().now().nanoseconds
-        period = round(1e9 / self._param('control_rate'))
+        period = self._period_ns
         if self._next_step_ns is None or now - self._next_step_ns > CATCH_UP \
                 or self._next_step_ns - now > period:
             self._next_step_ns = now - now % period  # start, resume, or sim time jumped back
@@ -327,7 +333,7 @@ class ControllerNode(Node):
         while self._next_step_ns <= now:
             due = self._next_step_ns
             age = (due - self._pose_stamp_ns) * 1e-9
-            if age > self._param('odom_timeout'):
+            if age > self._odom_timeout:
                 self.get_logger().warning(
                     f'odometry is {age:.2f} s old: not commanding the wheels',
                     throttle_duration_sec=2.0)
