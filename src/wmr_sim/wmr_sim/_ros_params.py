@@ -11,14 +11,14 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from wmr_sim.params import CLOCK_PERIOD, MOTOR_MODELS, PHYSICS_STEP, THESIS_ROBOT, RobotParams
 
 __all__ = ['ParameterSpec', 'ROBOT_SPECS', 'check_parameter', 'declare_parameters',
-           'rejection', 'robot_params_from']
+           'rejection', 'validate']
 
 
 @dataclass(frozen=True)
@@ -87,13 +87,10 @@ def check_parameter(spec: ParameterSpec, name: str, value: Any) -> str | None:
         if value not in spec.choices:
             return f"{name} must be one of {', '.join(spec.choices)}; got {value!r}"
         return None
-    if isinstance(spec.default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return f'{name} must be a number; got {value!r}'
-        if math.isnan(value):
-            return f'{name} must not be NaN'
-        if spec.low is not None and not spec.low <= value <= spec.high:
-            return f'{name} must be in [{spec.low}, {spec.high}]; got {value!r}'
+    # rclpy has already rejected a wrong type, NaN and a value clearly out of range, but it
+    # accepts values within a relative 1e-6 beyond either end (Node.PARAM_REL_TOL): not here
+    if spec.low is not None and not spec.low <= value <= spec.high:
+        return f'{name} must be in [{spec.low}, {spec.high}]; got {value!r}'
     return None
 
 
@@ -102,11 +99,6 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec]) -> dict[s
     node.declare_parameters('', [(name, spec.default, spec.descriptor())
                                  for name, spec in specs.items()])
     return {name: node.get_parameter(name).value for name in specs}
-
-
-def robot_params_from(values: Mapping[str, Any], base: RobotParams = THESIS_ROBOT) -> RobotParams:
-    """``base`` with the RobotParams fields found in ``values`` replaced (ValueError if bad)."""
-    return RobotParams.from_mapping(values, base)
 
 
 def rejection(specs: Mapping[str, ParameterSpec], current: Mapping[str, Any],
@@ -125,7 +117,15 @@ def rejection(specs: Mapping[str, ParameterSpec], current: Mapping[str, Any],
             return reason
         merged[parameter.name] = parameter.value
     try:
-        robot_params_from(merged)
+        RobotParams.from_mapping(merged)
     except ValueError as error:
         return str(error)
     return None
+
+
+def validate(node: Node, specs: Mapping[str, ParameterSpec],
+             parameters: Iterable[Parameter]) -> SetParametersResult:
+    """The on-set-parameters answer for ``node``: ``rejection`` against its current values."""
+    current = {name: node.get_parameter(name).value for name in specs if node.has_parameter(name)}
+    reason = rejection(specs, current, parameters)
+    return SetParametersResult(successful=reason is None, reason=reason or '')

@@ -53,12 +53,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wmr_msgs.msg import WheelSpeeds
 
-from wmr_sim._ros_params import ROBOT_SPECS, ParameterSpec, declare_parameters, rejection
-from wmr_sim.motor import DcMotor, armature_voltage
+from wmr_sim._ros_params import ROBOT_SPECS, ParameterSpec, declare_parameters, validate
+from wmr_sim.motor import DcMotor
 from wmr_sim.params import RobotParams
+from wmr_sim.stamps import NS, stamp_ns, to_time
 
 SIDES = ('left', 'right')
-_NS = 1_000_000_000
 _MAX_PENDING = 1000  # future-stamped commands kept at most
 
 MOTOR_SPECS: dict[str, ParameterSpec] = {
@@ -77,11 +77,6 @@ MOTOR_SPECS: dict[str, ParameterSpec] = {
         'viscous_friction', 'torque_constant', 'back_emf_constant', 'physics_step',
         'clock_period')},
 }
-
-
-def stamp_ns(stamp: Any) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds."""
-    return stamp.sec * _NS + stamp.nanosec
 
 
 def side_from(name: str, parameter: str) -> str:
@@ -106,14 +101,14 @@ class MotorNode(Node):
         values = declare_parameters(self, MOTOR_SPECS)
         self.add_post_set_parameters_callback(self.parameters_applied_callback)
         self.side = side_from(self.get_name(), values['side'])
-        self.params = RobotParams.from_mapping(values)
-        self.cmd_timeout_ns = round(values['cmd_timeout'] * _NS)
-        self.step_ns = round(values['physics_step'] * _NS)
-        self.tick_ns = round(values['clock_period'] * _NS)
+        params = RobotParams.from_mapping(values)
+        self.cmd_timeout_ns = round(values['cmd_timeout'] * NS)
+        self.step_ns = round(values['physics_step'] * NS)
+        self.tick_ns = round(values['clock_period'] * NS)
         if self.tick_ns % self.step_ns:
             raise ValueError(f"clock_period ({values['clock_period']} s) must be a multiple of "
                              f"physics_step ({values['physics_step']} s)")
-        self.motor = DcMotor(self.params, self.step_ns / _NS)
+        self.motor = DcMotor(params, self.step_ns / NS)
         self.joint = f'{self.side}_wheel_joint'
 
         self.state = self.motor.initial_state()
@@ -148,23 +143,23 @@ class MotorNode(Node):
             f'tick {self.tick_ns / 1e6:g} ms, cmd_timeout {self.cmd_timeout_ns / 1e9:g} s')
 
     # ------------------------------------------------------------------ parameters
+    @property
+    def params(self) -> RobotParams:
+        """The robot parameters in force (the motor's: one copy)."""
+        return self.motor.params
+
     def parameters_callback(self, parameters: list[Parameter]) -> SetParametersResult:
-        current = {name: self.get_parameter(name).value
-                   for name in MOTOR_SPECS if self.has_parameter(name)}
-        reason = rejection(MOTOR_SPECS, current, parameters)
-        for parameter in parameters:
-            if reason is None and parameter.name == 'side' and parameter.value:
-                if parameter.value not in SIDES:
-                    reason = f"side must be 'left' or 'right'; got {parameter.value!r}"
-        return SetParametersResult(successful=reason is None, reason=reason or '')
+        return validate(self, MOTOR_SPECS, parameters)
 
     def parameters_applied_callback(self, parameters: list[Parameter]) -> None:
         for parameter in parameters:
             if parameter.name == 'cmd_timeout':
-                self.cmd_timeout_ns = round(parameter.value * _NS)
+                self.cmd_timeout_ns = round(parameter.value * NS)
             elif parameter.name == 'command_wait':
                 self.command_wait = parameter.value
-        self.params = RobotParams.from_mapping(
+        # only the driver limits may change at run time (the motor model is read-only), so the
+        # motor's discretisation stays valid with the new parameters
+        self.motor.params = RobotParams.from_mapping(
             {parameter.name: parameter.value for parameter in parameters}, self.params)
 
     # ------------------------------------------------------------------ commands
@@ -200,7 +195,7 @@ class MotorNode(Node):
             if stamp <= self.last_answer_ns:
                 return
             gap = stamp - self.last_answer_ns
-            self.answer_period_ns = gap if gap <= _NS else None
+            self.answer_period_ns = gap if gap <= NS else None
         self.last_answer_ns = stamp
         self.expecting = True
 
@@ -285,13 +280,13 @@ class MotorNode(Node):
                     'physics-step grid; skipping the remainder', throttle_duration_sec=5.0)
                 self.time_ns = target_ns
                 break
-            self.voltage = armature_voltage(self.setpoint, self.params)
+            self.voltage = self.motor.voltage(self.setpoint)
             self.state = self.motor.advance(self.state, self.voltage, steps)[-1]
             self.time_ns += steps * self.step_ns
 
     def publish_state(self) -> None:
         msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self.time_ns, _NS)
+        msg.header.stamp = to_time(self.time_ns)
         msg.name = [self.joint]
         msg.position = [DcMotor.angle(self.state)]
         msg.velocity = [DcMotor.angular_speed(self.state)]

@@ -28,7 +28,6 @@ import time
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -40,10 +39,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wmr_msgs.msg import WheelSpeeds
 
-from wmr_sim._ros_params import ROBOT_SPECS, ParameterSpec, declare_parameters, rejection
+from wmr_sim._ros_params import ROBOT_SPECS, ParameterSpec, declare_parameters, validate
 from wmr_sim.kinematics import body_velocity, integrate_arc
+from wmr_sim.stamps import NS, stamp_ns, to_time
 
-_NS = 1_000_000_000
 JOINTS = {'left_wheel_joint': 'left', 'right_wheel_joint': 'right'}
 _RESEND = 0.25  # [s] wall time after which an unanswered /clock is sent again
 _MAX_LAG = 0.2  # [s] wall time behind schedule after which pacing restarts instead of catching up
@@ -70,11 +69,6 @@ ROBOT_NODE_SPECS: dict[str, ParameterSpec] = {
 }
 
 
-def to_time(nanoseconds: int) -> Time:
-    sec, nanosec = divmod(nanoseconds, _NS)
-    return Time(sec=sec, nanosec=nanosec)
-
-
 class RobotNode(Node):
     """Clock master and pose integrator of the simulated robot."""
 
@@ -84,8 +78,8 @@ class RobotNode(Node):
         values = declare_parameters(self, ROBOT_NODE_SPECS)
         self.add_post_set_parameters_callback(self.parameters_applied_callback)
         self.values = values
-        self.tick_ns = round(values['clock_period'] * _NS)
-        self.publish_period_ns = max(1, round(_NS / values['publish_rate']))
+        self.tick_ns = round(values['clock_period'] * NS)
+        self.publish_period_ns = max(1, round(NS / values['publish_rate']))
 
         self.time_ns = 0
         self.pose = (values['x'], values['y'], values['theta'])  # (x [m], y [m], theta [rad])
@@ -104,14 +98,11 @@ class RobotNode(Node):
         self.get_logger().info(
             f'robot at ({self.pose[0]:g}, {self.pose[1]:g}, {self.pose[2]:g}); tick '
             f'{self.tick_ns / 1e6:g} ms, real_time_factor {values["real_time_factor"]:g}, '
-            f'/odom at {_NS / self.publish_period_ns:g} Hz')
+            f'/odom at {NS / self.publish_period_ns:g} Hz')
 
     # ------------------------------------------------------------------ parameters
     def parameters_callback(self, parameters: list[Parameter]) -> SetParametersResult:
-        current = {name: self.get_parameter(name).value
-                   for name in ROBOT_NODE_SPECS if self.has_parameter(name)}
-        reason = rejection(ROBOT_NODE_SPECS, current, parameters)
-        return SetParametersResult(successful=reason is None, reason=reason or '')
+        return validate(self, ROBOT_NODE_SPECS, parameters)
 
     def parameters_applied_callback(self, parameters: list[Parameter]) -> None:
         for parameter in parameters:
@@ -119,12 +110,12 @@ class RobotNode(Node):
             if parameter.name in ('real_time_factor', 'paused'):
                 self.restart_pacing()
             elif parameter.name == 'publish_rate':
-                self.publish_period_ns = max(1, round(_NS / parameter.value))
+                self.publish_period_ns = max(1, round(NS / parameter.value))
                 self.next_publish_ns = self.time_ns
 
     # ------------------------------------------------------------------ wheels
     def joint_states_callback(self, msg: JointState) -> None:
-        stamp = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
+        stamp = stamp_ns(msg.header.stamp)
         for index, name in enumerate(msg.name):
             side = JOINTS.get(name)
             if side is None:
@@ -140,8 +131,8 @@ class RobotNode(Node):
                 continue
             self.reports[side] = (stamp, angle, omega)
 
-    def wheels_reported(self, stamp_ns: int) -> bool:
-        return all(self.reports.get(side, (None,))[0] == stamp_ns for side in ('left', 'right'))
+    def wheels_reported(self, stamp: int) -> bool:
+        return all(self.reports.get(side, (None,))[0] == stamp for side in ('left', 'right'))
 
     def wheel_travel(self, side: str, dt: float) -> float:
         """Distance [m] the wheel rolled since the last tick, from its angle increment."""
@@ -158,7 +149,7 @@ class RobotNode(Node):
         return radius * increment
 
     def advance_pose(self, target_ns: int) -> None:
-        dt = (target_ns - self.time_ns) / _NS
+        dt = (target_ns - self.time_ns) / NS
         left, right = self.wheel_travel('left', dt), self.wheel_travel('right', dt)
         self.pose = integrate_arc(self.pose, left, right, self.values['wheel_separation'])
         self.time_ns = target_ns
@@ -198,7 +189,7 @@ class RobotNode(Node):
         factor = self.values['real_time_factor']
         if factor <= 0.0:
             return 0.0
-        due = self.wall_origin + (self.time_ns - self.sim_origin_ns) / _NS / factor
+        due = self.wall_origin + (self.time_ns - self.sim_origin_ns) / NS / factor
         if time.monotonic() - due > _MAX_LAG:  # cannot keep up: do not burst to catch up
             self.restart_pacing()
             return self.wall_origin
@@ -221,8 +212,8 @@ class RobotNode(Node):
                 sent = waiting_since = time.monotonic()
                 if sent - report_wall >= 10.0:
                     self.get_logger().info(
-                        f'sim time {self.time_ns / _NS:.2f} s; real-time factor '
-                        f'{(self.time_ns - report_sim) / _NS / (sent - report_wall):.2f}')
+                        f'sim time {self.time_ns / NS:.2f} s; real-time factor '
+                        f'{(self.time_ns - report_sim) / NS / (sent - report_wall):.2f}')
                     report_wall, report_sim = sent, self.time_ns
                 continue
             now = time.monotonic()
@@ -231,12 +222,12 @@ class RobotNode(Node):
                     waiting_since = now
                 elif now - waiting_since > self.values['motor_wait']:
                     missing = [f'{side} (last stamp '
-                               f'{self.reports[side][0] / _NS if side in self.reports else "none"})'
+                               f'{self.reports[side][0] / NS if side in self.reports else "none"})'
                                for side in ('left', 'right')
                                if self.reports.get(side, (None,))[0] != target]
                     self.get_logger().warning(
                         f'waiting for motor(s) {", ".join(missing)} to report t = '
-                        f'{target / _NS:.3f} s; sim time is held', throttle_duration_sec=10.0)
+                        f'{target / NS:.3f} s; sim time is held', throttle_duration_sec=10.0)
                 self.clock_pub.publish(Clock(clock=to_time(self.time_ns)))
                 sent = now
             executor.spin_once(timeout_sec=0.05)
