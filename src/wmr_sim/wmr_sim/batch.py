@@ -84,6 +84,14 @@ def _command(value: object, t: float) -> tuple[float, float]:
     return left, right
 
 
+def _held_at(pending: deque[tuple[int, tuple[float, float]]], sample: int,
+             held: tuple[float, float]) -> tuple[float, float]:
+    """The command in force at ``sample``: the last one of ``pending`` due by then (popped)."""
+    while pending and pending[0][0] <= sample:
+        held = pending.popleft()[1]
+    return held
+
+
 def simulate(controller: Controller, duration: float, *,
              params: RobotParams = THESIS_ROBOT,
              initial_pose: Pose = (0.0, 0.0, 0.0),
@@ -143,19 +151,16 @@ def simulate(controller: Controller, duration: float, *,
         measured = (radius * float(states[start, -2, 0]), radius * float(states[start, -2, 1]))
         pending.append((start + latency, _command(controller(now, sample_pose, measured), now)))
         if stop is not None and stop(now, sample_pose):
-            while pending and pending[0][0] <= start:
-                held = pending.popleft()[1]
-            commands[start] = held
+            commands[start] = _held_at(pending, start, held)
             end = start
             break
         stop_at = min(start + period, total)
         segment = start
         while segment < stop_at:
-            while pending and pending[0][0] <= segment:
-                command = pending.popleft()[1]
-                if command != held:
-                    held = command
-                    volts = np.array([motor.voltage(held[0]), motor.voltage(held[1])])
+            command = _held_at(pending, segment, held)
+            if command != held:
+                held = command
+                volts = np.array([motor.voltage(held[0]), motor.voltage(held[1])])
             until = stop_at if not pending else min(stop_at, max(pending[0][0], segment + 1))
             states[segment + 1:until + 1] = motor.advance_states(states[segment], volts,
                                                                  until - segment)
@@ -168,9 +173,7 @@ def simulate(controller: Controller, duration: float, *,
             commands[segment:until] = held
             segment = until
     else:
-        while pending and pending[0][0] <= total:
-            held = pending.popleft()[1]
-        commands[total] = held
+        commands[total] = _held_at(pending, total, held)
 
     keep = slice(0, end + 1)
     return SimResult(
