@@ -18,11 +18,9 @@ from typing import Callable, Iterator
 
 import pytest
 
-from wmr_sim.graph import NodeGraph
+from wmr_sim.graph import LEASED_DOMAINS, NodeGraph, lease_domain
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-_DOMAIN_LOCK_DIR = Path('/tmp/wmr-ros-domains')
-_DOMAIN_RANGE = range(1, 231)
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('MPLBACKEND', 'Agg')
@@ -32,20 +30,10 @@ class DomainLease:
     """An exclusive lease on one ROS_DOMAIN_ID, held through an flock'ed file."""
 
     def __init__(self) -> None:
-        _DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        start = (os.getpid() * 7) % len(_DOMAIN_RANGE)
-        for offset in range(len(_DOMAIN_RANGE)):
-            domain = _DOMAIN_RANGE[(start + offset) % len(_DOMAIN_RANGE)]
-            handle = open(_DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')  # noqa: SIM115
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.domain_id = domain
-            self._handle = handle
-            return
-        raise RuntimeError('no free ROS_DOMAIN_ID: every lock in /tmp/wmr-ros-domains is held')
+        count = len(LEASED_DOMAINS)
+        start = (os.getpid() * 7) % count  # pid-dependent, so concurrent runs rarely collide
+        self.domain_id, self._handle = lease_domain(
+            LEASED_DOMAINS[(start + offset) % count] for offset in range(count))
 
     def release(self) -> None:
         fcntl.flock(self._handle, fcntl.LOCK_UN)

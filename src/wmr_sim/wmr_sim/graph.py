@@ -10,30 +10,40 @@ Stopping follows ROS 2 conventions: SIGINT first (rclpy's orderly shutdown),
 then SIGTERM, then SIGKILL. Every child also receives SIGTERM from the kernel
 if the process that started it dies (``PR_SET_PDEATHSIG``), so a crashed
 runner leaves no orphan nodes behind.
+
+``lease_domain`` hands the tests and benchmarks a ROS_DOMAIN_ID of their own (a flock'ed file
+per domain), so graphs started at the same time on one machine never see each other.
 """
 
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import os
 import signal
 import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Mapping, Sequence
+from typing import IO, Any, Iterable, Mapping, Sequence
 
 import yaml
 
 __all__ = [
+    'DOMAIN_LOCK_DIRECTORY',
+    'LEASED_DOMAINS',
     'NodeProcess',
     'NodeGraph',
     'executable_path',
     'graph_environment',
+    'lease_domain',
     'ros_arguments',
 ]
 
 _PR_SET_PDEATHSIG = 1
+
+DOMAIN_LOCK_DIRECTORY = Path('/tmp/wmr-ros-domains')  # one flock'ed {domain}.lock per lease
+LEASED_DOMAINS = range(1, 231)  # the ROS_DOMAIN_IDs the tests and benchmarks lease
 
 
 def executable_path(package: str, executable: str) -> Path:
@@ -70,11 +80,28 @@ def graph_environment(domain_id: int | None = None,
     return env
 
 
+def lease_domain(order: Iterable[int] = LEASED_DOMAINS) -> tuple[int, IO[str]]:
+    """The first domain of ``order`` that no process on this machine holds, and its lock file.
+
+    The lease is an exclusive flock on ``DOMAIN_LOCK_DIRECTORY/{domain}.lock``, held until the
+    returned file is closed or the process exits, so concurrent test runs and benchmarks never
+    share a ROS_DOMAIN_ID. Raises RuntimeError when every domain of ``order`` is held.
+    """
+    DOMAIN_LOCK_DIRECTORY.mkdir(parents=True, exist_ok=True)
+    for domain in order:
+        handle = open(DOMAIN_LOCK_DIRECTORY / f'{domain}.lock', 'w')  # noqa: SIM115 - the lease
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return domain, handle
+        except BlockingIOError:
+            handle.close()
+    raise RuntimeError(f'no free ROS_DOMAIN_ID: every lock in {DOMAIN_LOCK_DIRECTORY} is held')
+
+
 def ros_arguments(name: str | None = None,
                   parameters: Mapping[str, Any] | None = None,
                   params_file: str | os.PathLike[str] | None = None,
-                  remappings: Mapping[str, str] | None = None,
-                  log_level: str | None = None) -> list[str]:
+                  remappings: Mapping[str, str] | None = None) -> list[str]:
     """Build the ``--ros-args ...`` tail of a node command line.
 
     Parameter values are written in YAML, as ``ros2 run ... -p name:=value`` expects,
@@ -92,8 +119,6 @@ def ros_arguments(name: str | None = None,
         if text.endswith('\n...'):
             text = text[:-4].strip()
         args += ['-p', f'{key}:={text}']
-    if log_level:
-        args += ['--log-level', log_level]
     return ['--ros-args', *args] if args else []
 
 
