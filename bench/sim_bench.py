@@ -18,18 +18,20 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import tempfile
 import threading
 import time
 from pathlib import Path
-
-import numpy as np
 
 from ros_domain import lease_domain
 from wmr_sim.batch import simulate
 from wmr_sim.kinematics import integrate_arc
 from wmr_sim.motor import DcMotor, armature_voltage
 from wmr_sim.params import THESIS_ROBOT
+
+# the scipy reference is test/test_batch.py's: the benchmark times the solution the test checks
+sys.path.append(str(Path(__file__).resolve().parent.parent / 'test'))
 
 GOAL = (10.0, 10.0)  # [m] the thesis's first target
 
@@ -64,30 +66,6 @@ def plain_loop(duration: float, physics_step: float = 1e-3, control_period: floa
     return pose
 
 
-def scipy_reference(duration: float, control_period: float = 0.01):
-    """Baseline: motors (eq. 3.28) + eq. 3.9 integrated by solve_ivp per control period."""
-    from scipy.integrate import solve_ivp
-
-    params = THESIS_ROBOT
-    gain, tau = params.motor_gain, params.motor_time_constant
-    radius, separation = params.wheel_radius, params.wheel_separation
-    state = np.zeros(5)
-    for k in range(round(duration / control_period)):
-        t = k * control_period
-        command = go_to_goal(t, tuple(state[:3]), (radius * state[3], radius * state[4]))
-        volts = [armature_voltage(value, params) for value in command]
-
-        def rhs(_t, z, volts=volts):
-            v_left, v_right = radius * z[3], radius * z[4]
-            speed, omega = 0.5 * (v_left + v_right), (v_right - v_left) / separation
-            return [speed * math.cos(z[2]), speed * math.sin(z[2]), omega,
-                    (gain * volts[0] - z[3]) / tau, (gain * volts[1] - z[4]) / tau]
-
-        state = solve_ivp(rhs, (t, t + control_period), state, method='DOP853',
-                          rtol=1e-9, atol=1e-9).y[:, -1]
-    return tuple(state[:3])
-
-
 def best_of(runs: int, function, *args):
     best, result = math.inf, None
     for _ in range(runs):
@@ -98,10 +76,12 @@ def best_of(runs: int, function, *args):
 
 
 def bench_batch(duration: float) -> None:
+    from test_batch import scipy_reference  # test/ is on sys.path (above)
+
     simulate(go_to_goal, 1.0)  # warm-up
     batch_time, batch = best_of(3, simulate, go_to_goal, duration)
     loop_time, loop_pose = best_of(1, plain_loop, duration)
-    ivp_time, ivp_pose = best_of(1, scipy_reference, duration)
+    ivp_time, ivp_pose = best_of(1, scipy_reference, go_to_goal, THESIS_ROBOT, duration, 1e-9)
     speed = duration / batch_time
     print(f'batch simulator, {duration:g} s simulated at a 1 ms physics step, 10 ms control:')
     print(f'  speed                      {speed:10.0f} x real time (target >= 200 x)')

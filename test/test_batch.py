@@ -60,6 +60,33 @@ def test_constant_commands_from_rest_give_the_exact_arc(physics_step: float) -> 
         (radius * math.sin(heading), radius * (1.0 - math.cos(heading)), heading), abs=1e-9)
 
 
+def scipy_reference(controller, params: RobotParams, duration: float, tolerance: float,
+                    control_period: float = 0.01) -> tuple[float, float, float]:
+    """Final pose of motors (eq. 3.28) + eq. 3.9 solved by scipy's solve_ivp (DOP853).
+
+    An independent solution (also bench/sim_bench.py's baseline): ``controller`` is sampled
+    every ``control_period`` and its command held, integrated period by period to
+    ``tolerance`` (rtol and atol).
+    """
+    gain, tau = params.motor_gain, params.motor_time_constant
+    radius, separation = params.wheel_radius, params.wheel_separation
+    state = np.zeros(5)  # x, y, theta, omega_left, omega_right
+    for k in range(round(duration / control_period)):
+        t = k * control_period
+        command = controller(t, tuple(state[:3]), (radius * state[3], radius * state[4]))
+        volts = [armature_voltage(value, params) for value in command]
+
+        def rhs(_t, z, volts=volts):
+            v_left, v_right = radius * z[3], radius * z[4]
+            speed, omega = 0.5 * (v_left + v_right), (v_right - v_left) / separation
+            return [speed * math.cos(z[2]), speed * math.sin(z[2]), omega,
+                    (gain * volts[0] - z[3]) / tau, (gain * volts[1] - z[4]) / tau]
+
+        state = solve_ivp(rhs, (t, t + control_period), state, method='DOP853',
+                          rtol=tolerance, atol=tolerance).y[:, -1]
+    return tuple(state[:3])
+
+
 def test_feedback_run_matches_scipy_ode_solution() -> None:
     """Motors (eq. 3.28) + eq. 3.9 solved by scipy, control period by control period."""
     goal = (3.0, 2.0)
@@ -72,22 +99,8 @@ def test_feedback_run_matches_scipy_ode_solution() -> None:
         return speed - 1.5 * heading_error, speed + 1.5 * heading_error
 
     result = simulate(go_to_goal, 3.0, params=ROBOT)
-    gain, radius, separation = ROBOT.motor_gain, ROBOT.wheel_radius, ROBOT.wheel_separation
-    state = np.zeros(5)  # x, y, theta, omega_left, omega_right
-    for k in range(300):
-        t = 0.01 * k
-        command = go_to_goal(t, tuple(state[:3]), (radius * state[3], radius * state[4]))
-        volts = [armature_voltage(value, ROBOT) for value in command]
-
-        def rhs(_t, z, volts=volts):
-            v_left, v_right = radius * z[3], radius * z[4]
-            speed, omega = 0.5 * (v_left + v_right), (v_right - v_left) / separation
-            return [speed * math.cos(z[2]), speed * math.sin(z[2]), omega,
-                    (gain * volts[0] - z[3]) / TAU, (gain * volts[1] - z[4]) / TAU]
-
-        state = solve_ivp(rhs, (t, t + 0.01), state, method='DOP853',
-                          rtol=1e-12, atol=1e-12).y[:, -1]
-    assert result.final_pose == pytest.approx(tuple(state[:3]), abs=1e-5)
+    reference = scipy_reference(go_to_goal, ROBOT, 3.0, tolerance=1e-12)
+    assert result.final_pose == pytest.approx(reference, abs=1e-5)
 
 
 def test_controller_is_sampled_at_control_instants_with_the_current_state() -> None:
