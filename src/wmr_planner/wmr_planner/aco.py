@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit
 
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
-from wmr_planner.grid import SQRT2, Cell, PlanningGrid, octile_distance
+from wmr_planner.grid import MOTIONS, SQRT2, Cell, PlanningGrid, octile_distance
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
 
 __all__ = ['AcoParams', 'HEURISTICS', 'plan']
@@ -141,9 +141,10 @@ def distance_to_goal(width: int, height: int, goal: Cell, heuristic: str) -> np.
 
 # --- grid helpers shared with aco_thesis -------------------------------------------------
 
-_DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
-_DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
-_COST = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+# grid.MOTIONS as contiguous columns for the kernels (same order, so a seed's plan is fixed)
+_DX = np.ascontiguousarray(MOTIONS[:, 0], dtype=np.int64)
+_DY = np.ascontiguousarray(MOTIONS[:, 1], dtype=np.int64)
+_COST = np.ascontiguousarray(MOTIONS[:, 2], dtype=np.float64)
 
 
 @njit(cache=True, nogil=True)
@@ -414,7 +415,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
         return PlanResult(NAME, np.array([start]), 0.0, 0, budget.elapsed(), 'lower_bound',
                           np.zeros((height, width)), ())
     cells = width * height
-    free = np.ascontiguousarray((~grid.blocked).ravel(), dtype=np.uint8)
+    free = grid.free_mask
     start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
     h = distance_to_goal(width, height, goal, params.heuristic)
     tau = np.ones(cells)
@@ -470,16 +471,17 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
         raise PlannerTimedOut(f'ACO {stop_reason.replace("_", " ")} after {iterations} '
                               f'iterations ({budget.elapsed():.3f} s) before any ant reached '
                               'the goal')
-    path = np.stack([best_tour % width, best_tour // width], axis=1)
-    return PlanResult(NAME, path, best_length * grid.resolution, iterations, budget.elapsed(),
-                      stop_reason, tau.reshape(height, width).copy(), tuple(history))
+    return PlanResult(NAME, grid.flat_to_cells(best_tour), best_length * grid.resolution,
+                      iterations, budget.elapsed(), stop_reason,
+                      tau.reshape(height, width).copy(), tuple(history))
 
 
 if __name__ == '__main__':
+    from wmr_planner.config import DEFAULT_ROBOT_RADIUS
     from wmr_planner.maps import thesis_scenario
 
     scenario = thesis_scenario()
-    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=0.4)
+    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=DEFAULT_ROBOT_RADIUS)
     result = plan(planning_grid, planning_grid.world_to_cell(*scenario.start),
                   planning_grid.world_to_cell(*scenario.goal), seed=1)
     print(f'ACO: {result.length:.4f} m in {len(result.cells)} cells, {result.iterations} '

@@ -173,7 +173,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams
     if start == goal:
         return PlanResult(NAME, np.array([start]), 0.0, 0, budget.elapsed(), 'max_iterations',
                           np.full((height, width), params.tau0), ())
-    free = np.ascontiguousarray((~grid.blocked).ravel(), dtype=np.uint8)
+    free = grid.free_mask
     start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
     tau = np.full(width * height, params.tau0)
     rng = seed_state(seed)
@@ -214,16 +214,17 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams
                                   f'{iterations} iterations before any ant reached the goal')
         raise NoValidPath(f'no ant reached the goal within max_steps={params.max_steps} steps '
                           f'in {iterations} iterations of {params.ants} ants')
-    path = np.stack([last_tour % width, last_tour // width], axis=1)
-    return PlanResult(NAME, path, last_length, iterations, budget.elapsed(), stop_reason,
-                      tau.reshape(height, width).copy(), tuple(history))
+    return PlanResult(NAME, grid.flat_to_cells(last_tour), last_length, iterations,
+                      budget.elapsed(), stop_reason, tau.reshape(height, width).copy(),
+                      tuple(history))
 
 
 if __name__ == '__main__':
+    from wmr_planner.config import DEFAULT_ROBOT_RADIUS
     from wmr_planner.maps import thesis_scenario
 
     scenario = thesis_scenario()
-    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=0.4)
+    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=DEFAULT_ROBOT_RADIUS)
     result = plan(planning_grid, planning_grid.world_to_cell(*scenario.start),
                   planning_grid.world_to_cell(*scenario.goal), seed=1)
     print(f'thesis ACO: {result.length:.4f} m in {len(result.cells)} cells '

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
-from wmr_planner.grid import MOTIONS, SQRT2, Cell, PlanningGrid
+from wmr_planner.grid import MOTIONS, Cell, PlanningGrid, octile_distance
 from wmr_planner.result import Budget, PlanResult
 
 __all__ = ['AstarParams', 'plan']
@@ -32,12 +32,6 @@ class AstarParams:
     max_iterations: int | None = None
 
 
-def octile_heuristic(dx: int, dy: int) -> float:
-    """[cells] octile distance for offsets dx, dy."""
-    dx, dy = abs(dx), abs(dy)
-    return max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy)
-
-
 def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | None = None,
          seed: int = 0, budget: Budget | None = None) -> PlanResult:
     """Shortest path from cell ``start`` to cell ``goal`` (both free); ``seed`` is unused.
@@ -49,14 +43,13 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
     params = params or AstarParams()
     budget = budget or Budget()
     width, height = grid.width, grid.height
-    free = (~grid.blocked).ravel().tolist()
+    free = grid.free_mask.tolist()
     start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
-    gx, gy = goal
     g_cost = {start_index: 0.0}
     parent = {start_index: -1}
     closed = bytearray(width * height)
     motions = [(int(dx), int(dy), float(cost)) for dx, dy, cost in MOTIONS]
-    open_heap = [(octile_heuristic(start[0] - gx, start[1] - gy), 0.0, start_index)]
+    open_heap = [(octile_distance(start, goal), 0.0, start_index)]
     expansions = 0
     limit = params.max_iterations
     while open_heap:
@@ -90,7 +83,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
             if tentative < g_cost.get(neighbour, math.inf):
                 g_cost[neighbour] = tentative
                 parent[neighbour] = index
-                h = octile_heuristic(nx - gx, ny - gy)
+                h = octile_distance((nx, ny), goal)
                 heapq.heappush(open_heap, (tentative + h, h, neighbour))
     raise NoValidPath(f'A* exhausted the reachable cells ({expansions} expansions): '
                       'the goal is not reachable from the start')
@@ -112,10 +105,11 @@ def _result(grid: PlanningGrid, parent: dict[int, int], goal_index: int, length_
 
 
 if __name__ == '__main__':
+    from wmr_planner.config import DEFAULT_ROBOT_RADIUS
     from wmr_planner.maps import thesis_scenario
 
     scenario = thesis_scenario()
-    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=0.4)
+    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=DEFAULT_ROBOT_RADIUS)
     result = plan(planning_grid, planning_grid.world_to_cell(*scenario.start),
                   planning_grid.world_to_cell(*scenario.goal))
     print(f'A*: {result.length:.4f} m in {len(result.cells)} cells, '

@@ -18,6 +18,7 @@ from wmr_planner.astar import AstarParams
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
 from wmr_planner.maps import load_map_yaml, thesis_scenario
+from wmr_planner.planning import PLANNERS
 
 __all__ = ['PARAMETERS', 'Parameter', 'PlannerConfig', 'build_config', 'build_grid',
            'check_size', 'default_values', 'planning_grid']
@@ -49,7 +50,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter('occupied_threshold', 65, 'map values >= this are obstacles', 1, 100),
     Parameter('allow_unknown', False, 'plan through unknown (-1) cells'),
     Parameter('default_planner', 'aco', 'planner used when a request has planner_id ""; '
-              'one of aco, aco_thesis, astar'),
+              f"one of {', '.join(PLANNERS)}"),
     Parameter('max_planning_time', 5.0, '[s] time budget of one request', 0.001, 3600.0),
     Parameter('max_cells', 1_000_000, 'maps with more cells are rejected (INVALID_MAP)',
               1, 100_000_000),
@@ -81,9 +82,6 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter('astar.max_iterations', 0, 'most A* expansions, 0 = no limit', 0, 2**31 - 1),
 )
 
-_PLANNER_NAMES = ('aco', 'aco_thesis', 'astar')
-
-
 @dataclass(frozen=True)
 class PlannerConfig:
     """Everything the node's parameters decide, validated."""
@@ -99,13 +97,14 @@ class PlannerConfig:
     max_cells: int
     smooth: bool
     shortcut: bool
+    # one parameter dataclass per planner of planning.PLANNERS, named after it
     aco: AcoParams
     aco_thesis: ThesisAcoParams
     astar: AstarParams
 
     def params_for(self, planner: str):
         """The parameter dataclass of a planner name (None for an unknown name)."""
-        return {'aco': self.aco, 'aco_thesis': self.aco_thesis, 'astar': self.astar}.get(planner)
+        return getattr(self, planner) if planner in PLANNERS else None
 
     def map_key(self) -> tuple:
         """The fields that decide the map; when they change the map is rebuilt."""
@@ -141,8 +140,8 @@ def build_config(values: Mapping[str, Any]) -> PlannerConfig:
         if parameter.low is not None and not parameter.low <= value <= parameter.high:
             raise ValueError(f'{parameter.name} must be in [{parameter.low}, {parameter.high}], '
                              f'got {value}')
-    if merged['default_planner'] not in _PLANNER_NAMES:
-        raise ValueError(f"default_planner must be one of {', '.join(_PLANNER_NAMES)}, "
+    if merged['default_planner'] not in PLANNERS:
+        raise ValueError(f"default_planner must be one of {', '.join(PLANNERS)}, "
                          f"got '{merged['default_planner']}'")
     astar_limit = merged['astar.max_iterations']
     try:

@@ -269,6 +269,18 @@ class PlanningGrid:
         return self.occupancy.cell_to_world(cell)
 
     @cached_property
+    def free_mask(self) -> np.ndarray:
+        """(height * width,) uint8, read-only: 1 where a cell is free (not blocked), row-major
+        (flat index ``iy * width + ix``), the form the planners' kernels search."""
+        free = np.ascontiguousarray((~self.blocked).ravel(), dtype=np.uint8)
+        free.setflags(write=False)
+        return free
+
+    def flat_to_cells(self, indices: np.ndarray) -> np.ndarray:
+        """(n, 2) cells (ix, iy) of row-major flat indices ``iy * width + ix``."""
+        return np.stack([indices % self.width, indices // self.width], axis=1)
+
+    @cached_property
     def components(self) -> np.ndarray:
         """(height, width) int32 label of each free cell's connected region, -1 if blocked."""
         labels = _label_components(np.ascontiguousarray(self.blocked))

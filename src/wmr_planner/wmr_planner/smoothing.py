@@ -172,15 +172,13 @@ def reduce_to_turning_points(points: np.ndarray) -> np.ndarray:
     return np.array(kept)
 
 
-def smooth(grid: PlanningGrid, points: np.ndarray, *, shortcut: bool = True,
-           turning_points: bool = True) -> np.ndarray:
-    """Line-of-sight shortcutting, then reduction to turning points (each optional)."""
+def smooth(grid: PlanningGrid, points: np.ndarray, *, shortcut: bool = True) -> np.ndarray:
+    """Line-of-sight shortcutting (unless ``shortcut`` is false), then reduction to turning
+    points."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     if shortcut:
         points = shortcut_path(grid, points)
-    if turning_points:
-        points = reduce_to_turning_points(points)
-    return points
+    return reduce_to_turning_points(points)
 
 
 def polyline_length(points: np.ndarray) -> float:
