@@ -38,7 +38,7 @@ from wmr_planner.errors import PlannerError
 from wmr_planner.grid import MOTIONS, PlanningGrid
 from wmr_planner.maps import (circle_scenario, load_movingai_map, load_movingai_scenarios,
                               thesis_scenario)
-from wmr_planner.planning import plan_path
+from wmr_planner.planning import warm_up
 
 MOVINGAI = Path(__file__).resolve().parent.parent / 'data' / 'movingai'
 
@@ -192,20 +192,13 @@ def run_suite(name: str, cases: list[Case], baseline_every: int) -> dict[str, Ta
     return tallies
 
 
-def warm_up() -> None:
-    """Load the compiled kernels once so no suite pays for it."""
-    grid = PlanningGrid.from_lethal(np.zeros((4, 4), dtype=bool))
-    for planner in ('aco', 'aco_thesis', 'astar'):
-        plan_path(grid, (0.5, 0.5), (3.5, 2.5), planner=planner)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--quick', action='store_true',
                         help='fewer cases (2 map seeds, 3 circle maps, every 8th Moving AI '
                              'scenario), a smoke run')
     args = parser.parse_args(argv)
-    warm_up()
+    warm_up()  # load the compiled kernels once so no suite pays for it
     began = time.perf_counter()
     if args.quick:
         thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..2)',

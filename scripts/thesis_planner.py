@@ -23,7 +23,7 @@ import numpy as np
 from wmr_planner.errors import PlannerError
 from wmr_planner.grid import PlanningGrid
 from wmr_planner.maps import THESIS_GOAL, THESIS_START, thesis_scenario
-from wmr_planner.planning import PLANNERS
+from wmr_planner.planning import PLANNERS, warm_up
 from wmr_planner.thesis_tables import TABLE_4_7, TABLE_4_9, TABLE_4_10, TABLE_4_11
 
 PLANNER_ORDER = ('aco_thesis', 'aco', 'astar')
@@ -46,6 +46,7 @@ def runs_for(obstacles: int) -> int:
 
 def experiment(scenario_seed: int, robot_radius: float) -> tuple[list[dict], dict]:
     """Every run of tables 4.7-4.11; also the run-1 results per N for the figures."""
+    warm_up()  # so the first run's planning_time does not include loading the kernels
     runs, figures = [], {}
     for obstacles in OBSTACLES:
         scenario = thesis_scenario(obstacles, scenario_seed)

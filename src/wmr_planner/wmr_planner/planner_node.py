@@ -17,14 +17,12 @@ import sys
 import threading
 import time
 import traceback
-import warnings
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
-from numba.core.errors import NumbaWarning
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -38,7 +36,7 @@ from wmr_planner.config import (PARAMETERS, PlannerConfig, build_config, build_g
                                 check_size, planning_grid)
 from wmr_planner.errors import GoalOutsideMap, InvalidMap, PlannerError, StartOutsideMap
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
-from wmr_planner.planning import plan_path
+from wmr_planner.planning import plan_path, warm_up
 from wmr_planner.result import Budget
 
 MAP_FRAME = 'map'
@@ -144,14 +142,16 @@ class PlannerNode(Node):
         self.grid: PlanningGrid | None = None
         self.map_error = ''
         self.odometry: tuple[float, float] | None = None
-        self.pending: PlannerConfig | None = None
+        # validated by parameters_callback, applied by parameters_applied_callback: the new
+        # configuration and, when its map changed, the map it built (None: map unchanged)
+        self.pending: tuple[PlannerConfig, PlanningGrid | None] | None = None
         self.map_publisher = self.create_publisher(OccupancyGridMsg, 'map', LATCHED)
         self.plan_publisher = self.create_publisher(Path, 'plan', LATCHED)
         self.waypoints_publisher = self.create_publisher(Path, 'waypoints', LATCHED)
         self.pheromone_publisher = self.create_publisher(OccupancyGridMsg, 'planner/pheromone',
                                                          LATCHED)
         self.load_map(self.config)
-        self.warm_up()
+        warm_up()  # load the numba kernels now, not in the first request
         self.add_on_set_parameters_callback(self.parameters_callback)
         self.add_post_set_parameters_callback(self.parameters_applied_callback)
         self.odom_subscription = self.create_subscription(
@@ -173,31 +173,33 @@ class PlannerNode(Node):
     def parameters_callback(self, changes) -> SetParametersResult:
         try:
             config = build_config(self.parameter_values(changes))
-            if config.map_key() != self.config.map_key():
-                build_grid(config)  # reject maps that cannot be loaded, before accepting
+            # a new map is built now, so one that cannot be loaded is rejected before accepting
+            grid = build_grid(config) if config.map_key() != self.config.map_key() else None
         except (ValueError, PlannerError) as error:
             return SetParametersResult(successful=False, reason=str(error))
-        self.pending = config
+        self.pending = (config, grid)
         return SetParametersResult(successful=True)
 
     def parameters_applied_callback(self, _changes) -> None:
-        config, self.pending = self.pending, None
-        if config is None:
+        pending, self.pending = self.pending, None
+        if pending is None:
             return
-        reload = config.map_key() != self.config.map_key()
+        config, grid = pending
         self.config = config
-        if reload:
-            self.load_map(config)
+        if grid is not None:
+            self.load_map(config, grid)
 
-    def load_map(self, config: PlannerConfig) -> None:
-        """Build the own map; on failure keep serving, answering own-map requests INVALID_MAP."""
-        try:
-            grid = build_grid(config)
-        except PlannerError as error:
-            with self.lock:
-                self.grid, self.map_error = None, str(error)
-            self.get_logger().error(f'no map: {error}')
-            return
+    def load_map(self, config: PlannerConfig, grid: PlanningGrid | None = None) -> None:
+        """Install the own map: ``grid`` if already built, else built from ``config``; on
+        failure keep serving, answering own-map requests INVALID_MAP."""
+        if grid is None:
+            try:
+                grid = build_grid(config)
+            except PlannerError as error:
+                with self.lock:
+                    self.grid, self.map_error = None, str(error)
+                self.get_logger().error(f'no map: {error}')
+                return
         with self.lock:
             self.grid, self.map_error = grid, ''
         self.map_publisher.publish(occupancy_message(grid.occupancy, grid.occupancy.data,
@@ -212,15 +214,6 @@ class PlannerNode(Node):
                                      f'seed {config.scenario_seed}')
         return (f'{source}: {grid.width} x {grid.height} cells of {grid.resolution} m, '
                 f'robot_radius {config.robot_radius} m')
-
-    def warm_up(self) -> None:
-        """Load (or compile) the numba kernels and their clock reads now, not in a request."""
-        grid = PlanningGrid.from_lethal(np.zeros((4, 4), dtype=bool))
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore', NumbaWarning)  # the clock read holds the GIL
-            for planner in ('aco', 'aco_thesis'):
-                plan_path(grid, (0.5, 0.5), (3.5, 2.5), planner=planner,
-                          budget=Budget(time_limit=60.0))
 
     # --- callbacks ------------------------------------------------------------------------
 

@@ -11,10 +11,12 @@ both on by default) into the plan the robot drives.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
+from numba.core.errors import NumbaWarning
 
 from wmr_planner import aco, aco_thesis, astar
 from wmr_planner.errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, NoValidPath,
@@ -23,7 +25,7 @@ from wmr_planner.grid import PlanningGrid
 from wmr_planner.result import Budget, PlanResult
 from wmr_planner.smoothing import polyline_length, smooth
 
-__all__ = ['PLANNERS', 'Plan', 'PlannerSpec', 'plan_path']
+__all__ = ['PLANNERS', 'Plan', 'PlannerSpec', 'plan_path', 'warm_up']
 
 
 @dataclass(frozen=True)
@@ -128,3 +130,16 @@ def _drop_repeats(points: np.ndarray) -> np.ndarray:
     keep[1:] = np.any(np.abs(np.diff(points, axis=0)) > 1e-12, axis=1)
     kept = points[keep]
     return kept if len(kept) >= 2 else np.vstack([points[0], points[-1]])
+
+
+def warm_up() -> None:
+    """Load (or compile) the numba kernels and their clock reads now, not in the first plan.
+
+    Plans once with every planner, under a time limit (the kernels' deadline path), on a tiny
+    empty grid; the node, the benchmarks and the thesis experiment call it before timing."""
+    grid = PlanningGrid.from_lethal(np.zeros((4, 4), dtype=bool))
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', NumbaWarning)  # the clock read holds the GIL
+        for planner in PLANNERS:
+            plan_path(grid, (0.5, 0.5), (3.5, 2.5), planner=planner,
+                      budget=Budget(time_limit=60.0))
