@@ -258,10 +258,13 @@ def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
             continue
         usable[topic] = summary
 
+    # one pass over the bag (each chunk decompressed once), then decoded topic by topic
+    recorded: dict[str, list[BagMessage]] = {topic: [] for topic in usable}
+    for message in reader.messages(list(usable)):
+        recorded[message.topic].append(message)
+
     def decoded(topic: str):
-        if topic not in usable:
-            return
-        for message in reader.messages([topic]):
+        for message in recorded.get(topic, ()):
             try:
                 yield message, reader.decode(message)
             except BagError as error:
