@@ -76,7 +76,7 @@ def test_topics_counts_and_times(bag):
     assert reader.topics['/odom'].type == 'nav_msgs/msg/Odometry'
     assert reader.start_time == 10_000 and reader.end_time == 10_000 + 5_900
     assert reader.recovered == [] and reader.profile == 'ros2'
-    assert reader.metadata.message_count == 66
+    assert reader.metadata_file.message_count == 66
 
 
 def test_topic_and_start_time_filters(bag):

@@ -21,7 +21,7 @@ import re
 import struct
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -197,7 +197,6 @@ class MessageDecoder:
         if missing:
             raise BagFormatError(f'schema {schema_name} lacks the definitions of '
                                  f'{sorted(missing)}')
-        self._readers: dict[str, Callable[[_Cursor], DecodedMessage]] = {}
 
     def decode(self, data: bytes) -> DecodedMessage:
         """Decode one CDR payload.

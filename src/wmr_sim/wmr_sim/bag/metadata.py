@@ -16,17 +16,16 @@ trailing newline), so our files are byte-for-byte of the same shape as rosbag2's
 
 from __future__ import annotations
 
-import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from ._yaml import emit_yaml
 from .errors import BagFormatError, BagNotFoundError
-from .qos import QosProfile, qos_profiles_from_yaml
+from .qos import QosProfile, qos_profiles_from_yaml, serialize_qos_profiles
 
 __all__ = [
     'METADATA_FILENAME',
@@ -56,8 +55,6 @@ class TopicMetadata:
     type_description_hash: str = ''
 
     def to_node(self, version: int = METADATA_VERSION) -> dict[str, Any]:
-        from .qos import serialize_qos_profiles
-
         profiles: Any = [p.to_yaml_dict() for p in self.offered_qos_profiles]
         if version < 9:
             profiles = serialize_qos_profiles(self.offered_qos_profiles)
@@ -206,13 +203,17 @@ class BagMetadata:
     @classmethod
     def from_yaml(cls, text: str, source: str = 'metadata') -> 'BagMetadata':
         """Parse a ``metadata.yaml`` text (with the outer key) or a serialized_metadata."""
-        try:
-            node = yaml.safe_load(text)
-        except yaml.YAMLError as error:
-            raise BagFormatError(f'{source}: not valid YAML ({error})') from error
+        node = _load_yaml(text, source)
         if isinstance(node, dict) and 'rosbag2_bagfile_information' in node:
             node = node['rosbag2_bagfile_information']
         return cls.from_node(node, source)
+
+
+def _load_yaml(text: str, source: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise BagFormatError(f'{source}: not valid YAML ({error})') from error
 
 
 def read_metadata_file(bag_directory: str | os.PathLike[str]) -> BagMetadata:
@@ -229,67 +230,8 @@ def read_metadata_file(bag_directory: str | os.PathLike[str]) -> BagMetadata:
         raise BagNotFoundError(f'{path}: no such file') from error
     except (OSError, UnicodeDecodeError) as error:
         raise BagFormatError(f'{path}: cannot be read ({error})') from error
-    try:
-        node = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise BagFormatError(f'{path}: not valid YAML ({error})') from error
+    node = _load_yaml(text, str(path))
     if not isinstance(node, dict) or 'rosbag2_bagfile_information' not in node:
         raise BagFormatError(f'{path}: not a rosbag2 metadata file '
                              '(no rosbag2_bagfile_information key)')
     return BagMetadata.from_node(node['rosbag2_bagfile_information'], str(path))
-
-
-# --- YAML in yaml-cpp's block style -------------------------------------------------------------
-
-_PLAIN = re.compile(r'^[A-Za-z0-9_./][A-Za-z0-9_./+-]*$')
-
-
-def _scalar(value: Any) -> str:
-    if value is None:
-        return '~'
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, (int, float)):
-        return str(value)
-    text = str(value)
-    if text and _PLAIN.match(text) and yaml.safe_load(text) == text:
-        return text
-    return json.dumps(text, ensure_ascii=False)  # a JSON string is a YAML double-quoted scalar
-
-
-def _emit(value: Any, indent: int, lines: list[str], prefix: str) -> None:
-    """Append ``value`` (a mapping or sequence) at ``indent``; ``prefix`` starts its first line."""
-    pad = ' ' * indent
-    if isinstance(value, dict):
-        first = True
-        for key, item in value.items():
-            head = (prefix if first else pad) + f'{_scalar(key)}:'
-            first = False
-            if isinstance(item, dict) and item:
-                lines.append(head)
-                _emit(item, indent + 2, lines, ' ' * (indent + 2))
-            elif isinstance(item, list) and item:
-                lines.append(head)
-                _emit(item, indent + 2, lines, ' ' * (indent + 2))
-            elif isinstance(item, dict):
-                lines.append(f'{head} ~')
-            elif isinstance(item, list):
-                lines.append(f'{head} []')
-            else:
-                lines.append(f'{head} {_scalar(item)}')
-    elif isinstance(value, list):
-        for item in value:
-            if isinstance(item, (dict, list)) and item:
-                _emit(item, indent + 2, lines, pad + '- ')
-            else:
-                lines.append(pad + '- ' + ('~' if isinstance(item, dict) else
-                                           '[]' if isinstance(item, list) else _scalar(item)))
-    else:
-        lines.append(prefix + _scalar(value))
-
-
-def emit_yaml(node: Any) -> str:
-    """``node`` as yaml-cpp's ``YAML::Dump`` writes it (block style, no trailing newline)."""
-    lines: list[str] = []
-    _emit(node, 0, lines, '')
-    return '\n'.join(lines)

@@ -23,6 +23,7 @@ from typing import Any, Iterable, Sequence
 
 import yaml
 
+from ._yaml import emit_yaml
 from .errors import BagFormatError
 
 __all__ = [
@@ -157,20 +158,7 @@ def serialize_qos_profiles(profiles: Iterable[QosProfile]) -> str:
 
     A block sequence of mappings, no trailing newline; an empty list is ``[]``.
     """
-    lines: list[str] = []
-    for profile in profiles:
-        first = True
-        for key, value in profile.to_yaml_dict().items():
-            prefix = '- ' if first else '  '
-            first = False
-            if isinstance(value, dict):
-                lines.append(f'{prefix}{key}:')
-                lines.extend(f'    {k}: {v}' for k, v in value.items())
-            elif isinstance(value, bool):
-                lines.append(f'{prefix}{key}: {"true" if value else "false"}')
-            else:
-                lines.append(f'{prefix}{key}: {value}')
-    return '\n'.join(lines) if lines else '[]'
+    return emit_yaml([profile.to_yaml_dict() for profile in profiles]) or '[]'
 
 
 def qos_profiles_from_yaml(node: Any) -> list[QosProfile]:

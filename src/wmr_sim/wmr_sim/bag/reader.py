@@ -32,15 +32,7 @@ from mcap.stream_reader import breakup_chunk
 
 from .cdr import DecodedMessage, MessageDecoder
 from .errors import BagError, BagFormatError, BagNotFoundError
-from .metadata import (
-    INT64_MAX,
-    METADATA_FILENAME,
-    BagMetadata,
-    FileInformation,
-    TopicInformation,
-    TopicMetadata,
-    read_metadata_file,
-)
+from .metadata import METADATA_FILENAME, BagMetadata, read_metadata_file
 from .qos import QosProfile, parse_qos_profiles
 from .schemas import normalize_type_name
 
@@ -117,7 +109,6 @@ class _StorageFile:
     counts: dict[int, int] = field(default_factory=dict)
     start_time: int | None = None  # [ns]
     end_time: int | None = None  # [ns]
-    rosbag2_metadata: list[str] = field(default_factory=list)
     recovery: Recovery | None = None
     linear: bool = False  # messages were read by a linear scan (into recovered_messages)
     recovered_messages: list[Message] = field(default_factory=list)
@@ -170,12 +161,6 @@ def _read_complete(path: Path, size: int) -> _StorageFile | str:
         if statistics.message_count:
             result.start_time = statistics.message_start_time
             result.end_time = statistics.message_end_time
-        try:
-            for record in reader.iter_metadata():
-                if record.name == 'rosbag2' and 'serialized_metadata' in record.metadata:
-                    result.rosbag2_metadata.append(record.metadata['serialized_metadata'])
-        except (McapError, ValueError, struct.error, EOFError) as error:
-            return f'its metadata records are unreadable ({_reason(error)})'
     return result
 
 
@@ -262,9 +247,6 @@ def _collect(result: _StorageFile, record: object) -> None:
             max(result.end_time, record.log_time)
     elif isinstance(record, Header):
         result.header = record
-    elif isinstance(record, Metadata):
-        if record.name == 'rosbag2' and 'serialized_metadata' in record.metadata:
-            result.rosbag2_metadata.append(record.metadata['serialized_metadata'])
 
 
 def _reason(error: Exception) -> str:
@@ -319,7 +301,6 @@ class BagReader:
         for storage in self.files:
             _check_ros2_channels(storage)
         self.topics = self._topic_summaries()
-        self.metadata = self.metadata_file or self._synthesized_metadata()
         self._decoders: dict[str, MessageDecoder] = {}
 
     def _directory_files(self) -> list[Path]:
@@ -357,31 +338,6 @@ class BagReader:
                 schema = storage.schemas.get(channel.schema_id)
                 topics[channel.topic] = _topic_summary(storage.path, channel, schema)
         return {name: _with_count(summary, counts[name]) for name, summary in topics.items()}
-
-    def _synthesized_metadata(self) -> BagMetadata:
-        """Metadata as rosbag2 would have written it, from the files' contents."""
-        files = []
-        for storage in self.files:
-            count = sum(storage.counts.values())
-            start = storage.start_time if storage.start_time is not None else INT64_MAX
-            duration = (storage.end_time - storage.start_time) if count else 0
-            files.append(FileInformation(storage.path.name, start, duration, count))
-        starts = [f.starting_time for f in files if f.message_count]
-        ends = [s.end_time for s in self.files if s.end_time is not None]
-        start = min(starts) if starts else INT64_MAX
-        return BagMetadata(
-            duration=(max(ends) - start) if starts else 0,
-            starting_time=start,
-            message_count=sum(f.message_count for f in files),
-            topics_with_message_count=[
-                TopicInformation(TopicMetadata(t.name, t.type, t.message_encoding,
-                                               list(t.offered_qos_profiles),
-                                               t.type_description_hash), t.message_count)
-                for t in self.topics.values()],
-            relative_file_paths=[f.path for f in files],
-            files=files,
-            ros_distro='',
-        )
 
     @property
     def recovered(self) -> list[Recovery]:

@@ -133,6 +133,8 @@ class BagWriter:
         )
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
+        self._first_log_time = INT64_MAX  # [ns] of the messages written so far
+        self._last_log_time = 0  # [ns]
         self._closed = False
         # rosbag2 writes the metadata once when the file is opened (no messages yet) ...
         self._mcap.add_metadata('rosbag2', {'serialized_metadata': self.metadata.serialized()})
@@ -207,22 +209,10 @@ class BagWriter:
                                publish_time=log_time if publish_time is None else publish_time,
                                sequence=sequence & 0xFFFFFFFF)
         entry.information.message_count += 1
-        self._count(log_time)
-
-    def _count(self, log_time: int) -> None:
-        metadata = self.metadata
-        bag_file = metadata.files[0]
-        if metadata.message_count == 0:
-            metadata.starting_time = log_time
-            bag_file.starting_time = log_time
-        elif log_time < metadata.starting_time:
-            metadata.duration += metadata.starting_time - log_time
-            metadata.starting_time = log_time
-            bag_file.starting_time = log_time
-        metadata.duration = max(metadata.duration, log_time - metadata.starting_time)
-        bag_file.duration = metadata.duration
-        metadata.message_count += 1
-        bag_file.message_count += 1
+        if log_time < self._first_log_time:
+            self._first_log_time = log_time
+        if log_time > self._last_log_time:
+            self._last_log_time = log_time
 
     # --- closing --------------------------------------------------------------------------------
 
@@ -231,15 +221,24 @@ class BagWriter:
         if self._closed:
             return self.metadata
         self._closed = True
-        self.metadata.topics_with_message_count = [t.information for t in self._topics.values()]
-        if self.metadata.message_count == 0:
-            self.metadata.starting_time = INT64_MAX  # rosbag2's value for an empty bag
+        self._fill_counts()
         # ... and once more when it is closed, with the counts.
         self._mcap.add_metadata('rosbag2', {'serialized_metadata': self.metadata.serialized()})
         self._mcap.finish()
         self._file.close()
         self.metadata.write(self.directory)
         return self.metadata
+
+    def _fill_counts(self) -> None:
+        """The bag's and its one file's count, start and duration, from the messages written."""
+        metadata = self.metadata
+        metadata.topics_with_message_count = [t.information for t in self._topics.values()]
+        count = sum(t.message_count for t in metadata.topics_with_message_count)
+        # rosbag2's starting time of an empty bag is the int64 maximum
+        start = self._first_log_time if count else INT64_MAX
+        duration = self._last_log_time - self._first_log_time if count else 0
+        for target in (metadata, metadata.files[0]):
+            target.starting_time, target.duration, target.message_count = start, duration, count
 
     @property
     def closed(self) -> bool:
