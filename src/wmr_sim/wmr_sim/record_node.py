@@ -93,13 +93,9 @@ def _validate(name: str, value: Any) -> str | None:
     elif name == 'compression':
         if value not in COMPRESSIONS:
             return f"compression '{value}' is not one of {sorted(COMPRESSIONS)}"
-    elif name == 'chunk_size':
-        if not 1024 <= value <= 64 * 1024 * 1024:
-            return f'chunk_size {value} is outside [1024, 67108864] bytes'
-    elif name == 'queue_depth':
-        if not 1 <= value <= 100000:
-            return f'queue_depth {value} is outside [1, 100000]'
     elif name == 'discovery_period':
+        # rclpy enforces the integer ranges exactly, but lets floats within a relative 1e-6 of
+        # a bound pass its descriptor check
         if not 0.01 <= value <= 10.0:
             return f'discovery_period {value} s is outside [0.01, 10] s'
     return None
@@ -121,7 +117,6 @@ class _RecordingThread(threading.Thread):
         self.writer = writer
         self.lock = threading.Lock()  # guards the writer and the subscription list
         self.subscriptions: list[tuple[str, type, Any]] = []  # (topic, type, rcl handle)
-        self.received: dict[str, int] = {}
         self.failed: str | None = None
         self._stop_requested = threading.Event()
 
@@ -135,7 +130,6 @@ class _RecordingThread(threading.Thread):
             with self.node.handle:
                 handle = _rclpy.Subscription(self.node.handle, message_type, name,
                                              qos.get_c_qos_profile())
-            self.received[name] = 0
             self.subscriptions = self.subscriptions + [(name, message_type, handle)]
 
     def run(self) -> None:
@@ -165,7 +159,6 @@ class _RecordingThread(threading.Thread):
             if taken is None:
                 return
             data, info = taken
-            self.received[name] += 1
             if self.failed is not None:
                 continue
             try:
@@ -197,7 +190,7 @@ class RecordNode(Node):
     def __init__(self) -> None:
         super().__init__('record')
         self._started = False
-        self._pending_selection: list[Parameter] | None = None
+        self._selection_changed = False
         self.add_on_set_parameters_callback(self.parameters_callback)
         self._declare_parameters()
         output = self.get_parameter('output').value or default_output()
@@ -257,7 +250,7 @@ class RecordNode(Node):
             names = {p.name for p in parameters}
             if names & {'topics', 'exclude', 'include_hidden'}:
                 self._skipped.clear()
-                self._pending_selection = parameters
+                self._selection_changed = True
         return result(None)
 
     def _selection(self) -> TopicSelection:
@@ -271,11 +264,12 @@ class RecordNode(Node):
     def discovery_callback(self) -> None:
         if self._closed:
             return
-        if self._pending_selection is not None:
-            self._pending_selection = None
+        if self._selection_changed:
+            self._selection_changed = False
             self.selection = self._selection()
         for name, types in self.get_topic_names_and_types():
-            if name in self.recording.received or name in self._skipped:
+            # the writer is only changed from this (the executor's) thread, in add_topic
+            if self.recording.writer.has_topic(name) or name in self._skipped:
                 continue
             if not self.selection.selects(name):
                 continue

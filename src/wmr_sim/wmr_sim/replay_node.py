@@ -62,6 +62,7 @@ class PlaybackSettings:
 def _validate(name: str, value: Any) -> str | None:
     if name == 'bag' and not value:
         return 'bag must name a bag directory or a .mcap file'
+    # rclpy's descriptor check lets values within a relative 1e-6 of a nonzero bound pass
     if name == 'rate' and not 0.01 <= value <= 100.0:
         return f'rate {value} is outside [0.01, 100]'
     if name == 'start_offset' and not 0.0 <= value <= 1e6:
@@ -116,7 +117,6 @@ class ReplayNode(Node):
 
     def __init__(self) -> None:
         super().__init__('replay')
-        self._started = False
         self.add_on_set_parameters_callback(self.parameters_callback)
         self.settings = self._declare_parameters()
         self.reader = BagReader(self.settings.bag)
@@ -132,7 +132,6 @@ class ReplayNode(Node):
         self.published = 0
         self.finished = threading.Event()
         self.stop_requested = threading.Event()
-        self._started = True
         self.player = threading.Thread(target=self.play, name='player', daemon=True)
         self.player.start()
 
@@ -176,9 +175,8 @@ class ReplayNode(Node):
             delay=float(self.get_parameter('delay').value))
 
     def parameters_callback(self, parameters: list[Parameter]) -> Any:
+        # every playback parameter is read-only, so rclpy refuses changes during playback itself
         for parameter in parameters:
-            if self._started and parameter.name != 'use_sim_time':
-                return result(f'{parameter.name} cannot change during playback; restart replay')
             reason = _validate(parameter.name, parameter.value)
             if reason is not None:
                 return result(reason)
@@ -243,8 +241,9 @@ class ReplayNode(Node):
                 self.get_logger().warning(f'{self.reader.path} holds no messages')
                 return
             first = start + int(self.settings.start_offset * 1e9)
+            latched = self._latched_state(first)  # the same for every pass of a loop
             while not self.stop_requested.is_set():
-                count = self._play_once(first)
+                count = self._play_once(first, latched)
                 self.get_logger().info(f'played {count} messages from {self.reader.path}')
                 if not self.settings.loop or count == 0:
                     break
@@ -265,11 +264,11 @@ class ReplayNode(Node):
             last[message.topic] = message
         return sorted(last.values(), key=lambda m: m.log_time)
 
-    def _play_once(self, first_log_time: int) -> int:
+    def _play_once(self, first_log_time: int, latched: list[BagMessage]) -> int:
         selected = list(self.publishers_by_topic)
         count = 0
         # a latched topic's state at the start offset (e.g. /map) is published first
-        for message in self._latched_state(first_log_time):
+        for message in latched:
             self.publishers_by_topic[message.topic].publish(message.data)
             count += 1
         messages = self.reader.messages(selected, start_time=first_log_time)
