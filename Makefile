@@ -4,6 +4,7 @@
 #   make run     build, then run the default mission (scripts/mission.py; RUN_ARGS=... passes options)
 #   make test    build, then run every test under test/
 #   make bench   build, then run the benchmarks under bench/
+#   make lint    ruff over the whole tree (ruff.toml)
 #   make clean   remove build outputs (keeps .venv)
 #
 # Set-up is idempotent: the venv is reinstalled only when a requirements file
@@ -24,7 +25,7 @@ RUN_ARGS ?=
 # venv underlay (an ament prefix holding the ROS 2 wheels) and the workspace.
 WMR_ENV := source install/setup.bash && export MPLBACKEND=Agg
 
-.PHONY: build run test bench clean
+.PHONY: build run test bench lint clean
 
 build: $(BUILD_STAMP)
 
@@ -52,6 +53,9 @@ test: $(BUILD_STAMP)
 
 bench: $(BUILD_STAMP)
 	$(WMR_ENV) && for b in bench/*_bench.py; do echo "== $$b"; python "$$b"; done
+
+lint: $(DEPS_STAMP)
+	$(VENV)/bin/ruff check .
 
 clean:
 	rm -rf build install log

@@ -36,8 +36,12 @@ from wmr_planner.aco import AcoParams
 from wmr_planner.aco_thesis import ThesisAcoParams
 from wmr_planner.errors import PlannerError
 from wmr_planner.grid import MOTIONS, PlanningGrid
-from wmr_planner.maps import (circle_scenario, load_movingai_map, load_movingai_scenarios,
-                              thesis_scenario)
+from wmr_planner.maps import (
+    circle_scenario,
+    load_movingai_map,
+    load_movingai_scenarios,
+    thesis_scenario,
+)
 from wmr_planner.planning import warm_up
 
 MOVINGAI = Path(__file__).resolve().parent.parent / 'data' / 'movingai'

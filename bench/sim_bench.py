@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 from ros_domain import lease_domain
+
 from wmr_sim.batch import simulate
 from wmr_sim.kinematics import integrate_arc
 from wmr_sim.motor import DcMotor, armature_voltage
@@ -101,8 +102,8 @@ def bench_graph(window: float) -> None:
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
-    from wmr_msgs.msg import WheelSpeeds
 
+    from wmr_msgs.msg import WheelSpeeds
     from wmr_sim.graph import NodeGraph
 
     params_file = Path(get_package_share_directory('wmr_sim')) / 'config' / 'thesis_robot.yaml'

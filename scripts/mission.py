@@ -41,9 +41,9 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter as ParameterSetting
 from rosgraph_msgs.msg import Clock
+
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
-
 from wmr_sim.graph import NodeGraph
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -482,6 +482,7 @@ def _fmt(value: Any, unit: str, digits: int = 2) -> str:
 def print_summary(summary: dict[str, Any], out: Path) -> None:
     verdict = 'REACHED' if summary['reached'] and not summary['error'] else 'FAILED'
     plan, optimal = summary['plan_length'], summary['optimal_length']
+    planning_ms = None if summary['planning_time'] is None else summary['planning_time'] * 1000
     lines = [
         '',
         f"== wmr mission: {verdict} ==",
@@ -491,9 +492,10 @@ def print_summary(summary: dict[str, Any], out: Path) -> None:
         + f", start {tuple(summary['start'])} goal {tuple(summary['goal'])}",
         f"  plan length     {_fmt(plan, 'm')} as driven, {_fmt(summary['raw_length'], 'm')} "
         f"on the grid; 8-connected optimum {_fmt(optimal, 'm')}",
-        f"  planning time   {_fmt(None if summary['planning_time'] is None else summary['planning_time'] * 1000, 'ms', 1)}",
+        f"  planning time   {_fmt(planning_ms, 'ms', 1)}",
         f"  reach time      {_fmt(summary['reach_time'], 's (sim)')}, final position "
-        f"{summary.get('final_position')}, {_fmt(summary.get('final_distance'), 'm')} from the goal",
+        f"{summary.get('final_position')}, {_fmt(summary.get('final_distance'), 'm')} "
+        'from the goal',
         f"  min clearance   {_fmt(summary['min_clearance'], 'm')} (driven trajectory vs. the map)",
         f"  wall time       {summary['wall_time']:.1f} s at real-time factor "
         f"{summary['real_time_factor']:g}",

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from test_planning import assert_valid_grid_path
 
 from wmr_planner import aco, astar
 from wmr_planner.aco import AcoParams
@@ -13,8 +14,6 @@ from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import PlanningGrid, octile_distance
 from wmr_planner.maps import circle_scenario, thesis_scenario
 from wmr_planner.result import Budget
-
-from test_planning import assert_valid_grid_path
 
 START, GOAL = (0, 0), (19, 19)
 

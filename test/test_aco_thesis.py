@@ -65,7 +65,8 @@ def test_deposit_is_once_per_cell_of_a_tour_with_loops() -> None:
                              max_steps=4, include_current_cell=False)
     pheromone = aco_thesis.plan(CORRIDOR, (0, 0), (2, 0), params=params, seed=3).pheromone[0]
     # each successful tour holds all three cells, so they received the same deposits
-    assert pheromone[0] == pytest.approx(pheromone[2]) and pheromone[1] == pytest.approx(pheromone[2])
+    assert pheromone[0] == pytest.approx(pheromone[2])
+    assert pheromone[1] == pytest.approx(pheromone[2])
     # P(EE) = 1/2 deposits 1/2, P(EWEE) = 1/4 deposits 1/4: expected sum ANTS * 5/16
     deposited = pheromone[2] - 0.5
     assert deposited == pytest.approx(ANTS * 5 / 16, rel=0.05)

@@ -7,8 +7,8 @@ import math
 import networkx as nx
 import numpy as np
 import pytest
-
 from conftest import REPO_ROOT
+
 from wmr_planner import astar
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import PlanningGrid

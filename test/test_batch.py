@@ -9,9 +9,9 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import REPO_ROOT
 from scipy.integrate import solve_ivp
 
-from conftest import REPO_ROOT
 from wmr_sim.batch import simulate
 from wmr_sim.motor import armature_voltage
 from wmr_sim.params import RobotParams
@@ -26,7 +26,8 @@ def constant(left: float, right: float):
 
 
 def rolled(t: float) -> float:
-    """Distance per unit speed setpoint a first-order wheel rolls from rest: t - tau (1 - e^-t/tau)."""
+    """Distance per unit speed setpoint a first-order wheel rolls from rest:
+    t - tau (1 - e^-t/tau)."""
     return t - TAU * (1.0 - math.exp(-t / TAU))
 
 

@@ -9,8 +9,13 @@ import pytest
 import skfuzzy
 from skfuzzy import control as skfuzzy_control
 
-from wmr_control.fuzzy import (LinguisticVariable, MamdaniController, Trapezoid,
-                               evenly_spaced, triangle)
+from wmr_control.fuzzy import (
+    LinguisticVariable,
+    MamdaniController,
+    Trapezoid,
+    evenly_spaced,
+    triangle,
+)
 from wmr_control.rules import F3M, F5M, F7M, RuleBase, build_controller
 
 SAMPLES = 1000

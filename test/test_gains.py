@@ -10,10 +10,14 @@ from __future__ import annotations
 import re
 
 import pytest
-
 from conftest import REPO_ROOT
-from wmr_control.gains import (THESIS_GAINS, THESIS_REACH_TIMES, THESIS_TARGETS,
-                               nearest_thesis_target)
+
+from wmr_control.gains import (
+    THESIS_GAINS,
+    THESIS_REACH_TIMES,
+    THESIS_TARGETS,
+    nearest_thesis_target,
+)
 from wmr_control.laws import LAW_NAMES
 from wmr_control.pid import PidGains
 

@@ -9,11 +9,18 @@ import sys
 import networkx as nx
 import numpy as np
 import pytest
-
 from test_astar import networkx_grid
+
 from wmr_planner.errors import InvalidMap
-from wmr_planner.grid import (FREE, OCCUPIED, UNKNOWN, OccupancyGrid, PlanningGrid,
-                              octile_distance, path_length)
+from wmr_planner.grid import (
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    OccupancyGrid,
+    PlanningGrid,
+    octile_distance,
+    path_length,
+)
 
 CORE_MODULES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
                 'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',

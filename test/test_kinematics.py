@@ -10,8 +10,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from wmr_sim.kinematics import (body_velocity, integrate_arc, integrate_arcs, pose_derivative,
-                                step, turning_radius)
+from wmr_sim.kinematics import (
+    body_velocity,
+    integrate_arc,
+    integrate_arcs,
+    pose_derivative,
+    step,
+    turning_radius,
+)
 
 SEPARATION = 0.43  # [m] deliberately not the default: nothing here depends on it
 STEP_SIZES = [1e-4, 1e-3, 1e-2, 0.1]  # [s]

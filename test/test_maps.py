@@ -12,13 +12,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REPO_ROOT
 from PIL import Image
 
-from conftest import REPO_ROOT
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import OCCUPIED, PlanningGrid
-from wmr_planner.maps import (ENDPOINT_CLEARANCE, load_map_yaml, load_movingai_map,
-                              load_movingai_scenarios, parse_movingai_map, thesis_scenario)
+from wmr_planner.maps import (
+    ENDPOINT_CLEARANCE,
+    load_map_yaml,
+    load_movingai_map,
+    load_movingai_scenarios,
+    parse_movingai_map,
+    thesis_scenario,
+)
 
 MOVINGAI = REPO_ROOT / 'data' / 'movingai'
 

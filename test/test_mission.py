@@ -19,9 +19,9 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
-
 from conftest import REPO_ROOT
 from test_astar import networkx_grid
+
 from wmr_control.laws import LAW_NAMES
 from wmr_planner.config import DEFAULT_ROBOT_RADIUS
 from wmr_planner.grid import PlanningGrid

@@ -23,13 +23,13 @@ import time
 from pathlib import Path
 
 import yaml
+from conftest import REPO_ROOT
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from conftest import REPO_ROOT
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
 

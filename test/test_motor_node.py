@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 import rclpy
 from builtin_interfaces.msg import Time
+from conftest import CapturedPublisher
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from wmr_msgs.msg import WheelSpeeds
 
-from conftest import CapturedPublisher
+from wmr_msgs.msg import WheelSpeeds
 from wmr_sim.motor import DcMotor
 from wmr_sim.motor_node import MotorNode, side_from
 from wmr_sim.params import THESIS_ROBOT
@@ -78,7 +78,8 @@ def test_each_clock_integrates_the_next_tick_and_publishes_its_end(motor) -> Non
     reference = expected_states([(2.0, 30)])[-1]
     assert last.position[0] == pytest.approx(reference[-1], rel=1e-12)
     assert last.velocity[0] == pytest.approx(reference[-2], rel=1e-12)
-    assert last.effort[0] == pytest.approx(2.0 / THESIS_ROBOT.wheel_radius / THESIS_ROBOT.motor_gain)
+    voltage = 2.0 / THESIS_ROBOT.wheel_radius / THESIS_ROBOT.motor_gain
+    assert last.effort[0] == pytest.approx(voltage)
 
 
 def test_repeated_clock_is_idempotent(motor) -> None:

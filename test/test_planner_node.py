@@ -89,8 +89,8 @@ def polyline(points) -> float:
 
 
 def set_parameter(probe, client, name: str, value):
-    from rclpy.parameter import Parameter
     from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
 
     call = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
     return probe.call(client, call).results[0]
@@ -108,6 +108,7 @@ def start_planner(graph, probe, **parameters):
 def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     from nav_msgs.msg import OccupancyGrid, Path
     from rcl_interfaces.srv import SetParameters
+
     from wmr_msgs.srv import PlanPath
 
     codes = PlanPath.Response
@@ -141,7 +142,7 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
         assert response.iterations > 0
         if planner == 'astar':
             assert response.raw_length == pytest.approx(optimal, abs=1e-9)
-        ros_probe.wait_for(lambda: plan_inbox.count() > 0 and
+        ros_probe.wait_for(lambda points=points: plan_inbox.count() > 0 and
                            positions(plan_inbox.last()) == points, 30.0, '/plan of this request')
     # '' is the default planner, aco: the same seed gives the same plan
     assert positions(answers[''].path) == positions(answers['aco'].path)
@@ -293,6 +294,7 @@ def write_map(tmp_path: Path) -> Path:
 
 def test_map_file_and_odometry_start(graph, ros_probe, tmp_path: Path) -> None:
     from nav_msgs.msg import Odometry
+
     from wmr_msgs.srv import PlanPath
 
     client = start_planner(graph, ros_probe, map_yaml=str(write_map(tmp_path)),
@@ -339,6 +341,7 @@ def test_bad_map_file_keeps_serving_and_bad_parameters_exit(graph, ros_probe) ->
 
 def test_architecture_doc_lists_every_parameter_with_its_default() -> None:
     from conftest import REPO_ROOT
+
     from wmr_planner.config import PARAMETERS
 
     text = (REPO_ROOT / 'docs' / 'architecture.md').read_text()

@@ -6,10 +6,17 @@ import math
 
 import numpy as np
 import pytest
-
 from test_smoothing import sampled_clearance
-from wmr_planner.errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, NoValidPath,
-                                PlannerError, StartOccupied, StartOutsideMap)
+
+from wmr_planner.errors import (
+    GoalOccupied,
+    GoalOutsideMap,
+    InvalidPlanner,
+    NoValidPath,
+    PlannerError,
+    StartOccupied,
+    StartOutsideMap,
+)
 from wmr_planner.grid import PlanningGrid, path_length
 from wmr_planner.maps import thesis_scenario
 from wmr_planner.planning import PLANNERS, plan_path

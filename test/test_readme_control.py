@@ -9,8 +9,8 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import REPO_ROOT
+
 from wmr_control.gains import THESIS_REACH_TIMES, THESIS_TARGETS
 from wmr_control.laws import LAW_NAMES
 

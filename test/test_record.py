@@ -186,7 +186,6 @@ def check_independent_readers(bag: Path, published: dict[str, int]) -> None:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
-
     from test_bag_interop import jazzy_typestore_with_wmr_msgs
 
     (mcap_file,) = bag.glob('*.mcap')

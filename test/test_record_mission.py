@@ -13,8 +13,8 @@ import math
 import threading
 
 import pytest
-
 from test_record import wait_for_output
+
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
 

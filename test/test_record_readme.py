@@ -13,9 +13,8 @@ import shlex
 import subprocess
 import sys
 
-from rclpy.parameter_client import AsyncParameterClient
-
 from conftest import REPO_ROOT
+from rclpy.parameter_client import AsyncParameterClient
 from test_record import published_counts, start_publisher, wait_for_output
 
 README = (REPO_ROOT / 'README.md').read_text()

@@ -17,8 +17,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
-
 from test_record import NOT_ROSOUT, published_counts, start_publisher, wait_for_output
+
 from wmr_sim.bag import BagReader, BagWriter, QosProfile
 
 ROUND_TRIP_TIMING = 5e-3  # [s]

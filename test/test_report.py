@@ -15,12 +15,12 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import REPO_ROOT
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
-from conftest import REPO_ROOT
 from wmr_msgs.msg import ControllerState, WheelSpeeds
 from wmr_sim.bag import BagError, BagWriter, QosProfile
 from wmr_sim.report import (

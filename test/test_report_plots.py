@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from matplotlib.image import imread
-
 from test_report import write_synthetic_mission
+
 from wmr_sim.report import MissionData, read_mission
 from wmr_sim.report_plots import (
     errors_figure,

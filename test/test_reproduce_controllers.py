@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import REPO_ROOT
+
 from wmr_control.evaluation import reach_time_lower_bound, run_goal
 from wmr_control.gains import THESIS_REACH_TIMES, THESIS_TARGETS
 from wmr_control.laws import LAW_NAMES

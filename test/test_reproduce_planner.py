@@ -10,8 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import REPO_ROOT
+
 from wmr_planner.thesis_tables import TABLE_4_7, TABLE_4_10
 
 SCRIPT = REPO_ROOT / 'scripts' / 'reproduce_thesis.py'

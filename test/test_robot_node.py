@@ -10,10 +10,10 @@ import math
 
 import pytest
 import rclpy
+from conftest import CapturedPublisher
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from conftest import CapturedPublisher
 from wmr_sim.robot_node import RobotNode
 
 TICK = 10_000_000  # [ns] clock_period default

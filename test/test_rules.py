@@ -11,8 +11,8 @@ from __future__ import annotations
 import re
 
 import pytest
-
 from conftest import REPO_ROOT
+
 from wmr_control.rules import F3M, F5M, F7M, RULE_BASES, RuleBase, build_controller
 
 EXCERPT = (REPO_ROOT / 'test' / 'data' / 'thesis_control'

@@ -11,13 +11,13 @@ import bisect
 import math
 import re
 import shlex
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
+from conftest import REPO_ROOT
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
@@ -25,9 +25,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from wmr_msgs.msg import WheelSpeeds
 
-from conftest import REPO_ROOT
+from wmr_msgs.msg import WheelSpeeds
 from wmr_sim.batch import simulate
 from wmr_sim.kinematics import integrate_arcs
 from wmr_sim.params import CLOCK_PERIOD, THESIS_ROBOT

@@ -12,9 +12,9 @@ import pytest
 import rclpy
 import yaml
 from ament_index_python.packages import get_package_share_directory
+from conftest import REPO_ROOT
 from rclpy.parameter import Parameter
 
-from conftest import REPO_ROOT
 from wmr_sim.graph import executable_path, graph_environment
 from wmr_sim.motor_node import MotorNode
 from wmr_sim.params import CLOCK_PERIOD, PHYSICS_STEP, THESIS_ROBOT, RobotParams

@@ -12,8 +12,14 @@ import numpy as np
 import pytest
 
 from wmr_planner.grid import PlanningGrid
-from wmr_planner.smoothing import (line_of_sight, polyline_length, reduce_to_turning_points,
-                                   segment_box_distance, shortcut_path, smooth)
+from wmr_planner.smoothing import (
+    line_of_sight,
+    polyline_length,
+    reduce_to_turning_points,
+    segment_box_distance,
+    shortcut_path,
+    smooth,
+)
 
 
 def sampled_clearance(grid: PlanningGrid, a, b, samples: int = 400) -> tuple[float, bool]:

@@ -12,9 +12,8 @@ from pathlib import Path
 
 import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-from rclpy.serialization import deserialize_message, serialize_message
-
 from conftest import REPO_ROOT
+from rclpy.serialization import deserialize_message, serialize_message
 
 README = (REPO_ROOT / 'README.md').read_text()
 
@@ -203,6 +202,7 @@ def test_plan_path_between_two_processes(graph, ros_probe) -> None:
     driven plan is no longer than the grid path and no shorter than the straight line.
     """
     from geometry_msgs.msg import PoseStamped
+
     from wmr_msgs.srv import PlanPath
 
     graph.start('wmr_planner', 'planner')

@@ -25,25 +25,24 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Any, Optional
+from typing import Any
 
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import ParameterException
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 
-from wmr_msgs.msg import ControllerState, WheelSpeeds
-
 from wmr_control.laws import LAW_NAMES, make_law
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig, FollowerStep, WaypointFollower
+from wmr_msgs.msg import ControllerState, WheelSpeeds
 
 ACCEPTED_FRAMES = ('odom', 'map')  # coincide in the simulator (docs/architecture.md)
 CATCH_UP = 1_000_000_000  # [ns] further behind sim time than this, skip ahead instead
@@ -52,7 +51,7 @@ _FOLLOWER = FollowerConfig()  # the core's defaults are the node's defaults
 _ANGLE = (1e-3, math.pi)  # [rad] range of the governor thresholds
 
 # name -> (default, description, (low, high) or None)
-PARAMETERS: dict[str, tuple[Any, str, Optional[tuple[float, float]]]] = {
+PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
     'law': ('f3mpi', 'control law, one of: ' + ' '.join(LAW_NAMES), None),
     'control_rate': (100.0, 'control steps per second of sim time [Hz]', (1.0, 1000.0)),
     'odom_timeout': (0.5, 'odometry older than this stops the wheel commands [s]',
@@ -143,11 +142,11 @@ class ControllerNode(Node):
         self.follower = WaypointFollower(self._param('law'), self._follower_config(),
                                          gains=self._gains())
         warm_up()
-        self._pose: Optional[tuple[float, float, float]] = None
-        self._pose_stamp_ns: Optional[int] = None  # sim time of the odometry [ns]
-        self._odom_period_ns: Optional[int] = None  # spacing of the last two odometry stamps
-        self._pending_plan: Optional[list[tuple[float, float]]] = None
-        self._next_step_ns: Optional[int] = None  # sim time of the next control step
+        self._pose: tuple[float, float, float] | None = None
+        self._pose_stamp_ns: int | None = None  # sim time of the odometry [ns]
+        self._odom_period_ns: int | None = None  # spacing of the last two odometry stamps
+        self._pending_plan: list[tuple[float, float]] | None = None
+        self._next_step_ns: int | None = None  # sim time of the next control step
         self._cache_step_parameters()
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -175,7 +174,7 @@ class ControllerNode(Node):
         self._period_ns = round(1e9 / self._param('control_rate'))  # [ns] control period
         self._odom_timeout = self._param('odom_timeout')  # [s]
 
-    def _follower_config(self, values: Optional[dict[str, Any]] = None) -> FollowerConfig:
+    def _follower_config(self, values: dict[str, Any] | None = None) -> FollowerConfig:
         get = (lambda name: values[name]) if values is not None else self._param
         return FollowerConfig(
             goal_tolerance=get('goal_tolerance'), switching_radius=get('switching_radius'),
@@ -189,7 +188,7 @@ class ControllerNode(Node):
             distance_universe=get('fuzzy.distance_universe'),
             min_distance_universe=get('fuzzy.min_distance_universe'))
 
-    def _gains(self, values: Optional[dict[str, Any]] = None) -> Optional[PidGains]:
+    def _gains(self, values: dict[str, Any] | None = None) -> PidGains | None:
         get = (lambda name: values[name]) if values is not None else self._param
         if get('pid.use_thesis_gains'):
             return None

@@ -27,8 +27,8 @@ its three targets. ``reach_time_lower_bound`` is what physics allows (docstring 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -43,6 +43,7 @@ __all__ = ['RunMetrics', 'Run', 'run_goal', 'run_plan', 'run_thesis_targets', 's
            'reach_time_lower_bound']
 
 AT_REST_SPEED = 1e-3  # [m/s] both wheels slower than this count as at rest
+_DEFAULT_FOLLOWER = FollowerConfig()  # frozen: one shared default
 
 
 @dataclass(frozen=True)
@@ -104,8 +105,8 @@ def score(result: SimResult, goal: Sequence[float], tolerance: float,
 
 def run_plan(law: str, waypoints: Sequence[Sequence[float]], *,
              params: RobotParams = THESIS_ROBOT,
-             follower_config: FollowerConfig = FollowerConfig(),
-             gains: Optional[PidGains] = None,
+             follower_config: FollowerConfig = _DEFAULT_FOLLOWER,
+             gains: PidGains | None = None,
              initial_pose: Sequence[float] = (0.0, 0.0, 0.0),
              duration: float = 60.0, settle: float = 1.0,
              control_period: float = 0.01, command_latency: float = 0.0) -> Run:

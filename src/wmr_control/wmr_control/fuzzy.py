@@ -25,8 +25,9 @@ The kernels are compiled with numba; ``infer`` evaluates one sample and
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit

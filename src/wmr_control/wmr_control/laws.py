@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Optional
 
 from wmr_control.fuzzy import MamdaniController
 from wmr_control.gains import THESIS_GAINS, ThesisTarget, nearest_thesis_target
@@ -63,7 +62,7 @@ class LawSpec:
     """What a law is made of: a rule base (or none) and which PID terms (or none)."""
 
     name: str
-    rule_base: Optional[RuleBase]
+    rule_base: RuleBase | None
     pid_terms: str  # '', 'p', 'pi' or 'pid'
     family: str     # 'conventional', 'fuzzy', 'fp', 'fpi' or 'fpid'
 
@@ -112,7 +111,7 @@ class LawConfig:
     """The numbers a law needs besides its structure."""
 
     distance_universe: float  # [m] top of the fuzzy distance universe
-    gains: Optional[PidGains] = None  # PID gains; None for the pure fuzzy laws
+    gains: PidGains | None = None  # PID gains; None for the pure fuzzy laws
     heading_universe: float = HEADING_LIMIT  # [rad] fuzzy heading universe is +-this
     max_wheel_speed: float = THESIS_ROBOT.max_wheel_speed  # [m/s] output, limit (fig. 3.14)
 
@@ -138,7 +137,7 @@ class ControlLaw:
         self.spec = spec
         self.config = config
         self.name = spec.name
-        self._fuzzy: Optional[MamdaniController] = None
+        self._fuzzy: MamdaniController | None = None
         if spec.rule_base is not None:
             self._fuzzy = build_controller(
                 spec.rule_base, config.distance_universe,
@@ -173,7 +172,7 @@ class ControlLaw:
         return self._limiter.saturated
 
     def compute(self, distance_error: float, heading_error: float, dt: float, *,
-                speed_cap: Optional[float] = None) -> WheelSpeeds:
+                speed_cap: float | None = None) -> WheelSpeeds:
         """Wheel speed command [m/s] for this step.
 
         Args:
@@ -208,8 +207,8 @@ class ControlLaw:
 
 
 def law_config_for(name: str, target: ThesisTarget, *,
-                   distance_universe: Optional[float] = None,
-                   gains: Optional[PidGains] = None,
+                   distance_universe: float | None = None,
+                   gains: PidGains | None = None,
                    heading_universe: float = LawConfig.heading_universe,
                    max_wheel_speed: float = LawConfig.max_wheel_speed) -> LawConfig:
     """The thesis's configuration of law ``name`` for one of its targets.
@@ -227,8 +226,8 @@ def law_config_for(name: str, target: ThesisTarget, *,
         heading_universe=heading_universe, max_wheel_speed=max_wheel_speed)
 
 
-def make_law(name: str, target: Optional[ThesisTarget] = None, *,
-             distance: Optional[float] = None, **overrides) -> ControlLaw:
+def make_law(name: str, target: ThesisTarget | None = None, *,
+             distance: float | None = None, **overrides) -> ControlLaw:
     """A ready law by name.
 
     Either give a thesis ``target`` (its gains and universe), or the initial

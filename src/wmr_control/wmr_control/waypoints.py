@@ -41,10 +41,10 @@ linearly to 0 (turn in place) at a stop threshold. Two modes:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
-from wmr_control.laws import ControlLaw, make_law, law_spec
+from wmr_control.laws import ControlLaw, law_spec, make_law
 from wmr_control.pid import PidGains
 from wmr_control.rules import HEADING_LIMIT
 from wmr_control.wheels import STOP, WheelSpeeds
@@ -141,12 +141,12 @@ class WaypointFollower:
     """Drive a plan of waypoints with a named law; ``step(pose, dt)`` per control period."""
 
     def __init__(self, law: str = 'f3mpi', config: FollowerConfig = FollowerConfig(), *,
-                 gains: Optional[PidGains] = None) -> None:
+                 gains: PidGains | None = None) -> None:
         law_spec(law)  # raises UnknownLawError with the valid names
         self.config = config
         self.law_name = law
         self.gains = gains  # None: the thesis's gains for the nearest target
-        self.law: Optional[ControlLaw] = None
+        self.law: ControlLaw | None = None
         self.waypoints: list[tuple[float, float]] = []
         self.index = 0
         self.goal_reached = False
@@ -176,7 +176,7 @@ class WaypointFollower:
     def clear(self) -> None:
         self.set_plan([], (0.0, 0.0, 0.0))
 
-    def set_law(self, law: str, gains: Optional[PidGains] = None) -> None:
+    def set_law(self, law: str, gains: PidGains | None = None) -> None:
         """Switch law (and gains) at run time; the current plan continues with a fresh law."""
         law_spec(law)
         self.law_name = law

@@ -68,7 +68,8 @@ class ThesisAcoParams:
             (0.0 <= self.alpha <= 100.0, f'alpha must be in [0, 100], got {self.alpha}'),
             (0.0 < self.rho < 1.0, f'rho must be in (0, 1), got {self.rho}'),
             (self.tau0 > 0.0, f'tau0 must be > 0, got {self.tau0}'),
-            (1 <= self.max_steps <= 1_000_000, f'max_steps must be in 1..1e6, got {self.max_steps}'),
+            (1 <= self.max_steps <= 1_000_000,
+             f'max_steps must be in 1..1e6, got {self.max_steps}'),
         ]
         for ok, message in checks:
             if not ok:

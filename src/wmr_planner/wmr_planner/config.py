@@ -9,8 +9,9 @@ No ROS import here, so the scripts and tests share the same defaults.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 from wmr_planner.aco import HEURISTICS, AcoParams
 from wmr_planner.aco_thesis import ThesisAcoParams

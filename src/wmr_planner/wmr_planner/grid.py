@@ -105,7 +105,7 @@ class OccupancyGrid:
 
     @classmethod
     def from_row_major(cls, values, width: int, height: int, resolution: float,
-                       origin: tuple[float, float] = (0.0, 0.0)) -> 'OccupancyGrid':
+                       origin: tuple[float, float] = (0.0, 0.0)) -> OccupancyGrid:
         """Build from the message layout: a flat sequence, ``index = iy * width + ix``."""
         if width <= 0 or height <= 0:
             raise InvalidMap(f'map width and height must be > 0, got {width} x {height}')
@@ -167,8 +167,10 @@ def inflate(lethal: np.ndarray, radius_cells: float) -> np.ndarray:
             if (dx == 0 and dy == 0) or gap >= radius_cells - 1e-9:
                 continue  # a centre exactly robot_radius away is free (up to rounding)
             # blocked[y, x] |= lethal[y + dy, x + dx] wherever both are inside the map
-            ys, yl = slice(max(0, -dy), min(height, height - dy)), slice(max(0, dy), min(height, height + dy))
-            xs, xl = slice(max(0, -dx), min(width, width - dx)), slice(max(0, dx), min(width, width + dx))
+            ys = slice(max(0, -dy), min(height, height - dy))
+            yl = slice(max(0, dy), min(height, height + dy))
+            xs = slice(max(0, -dx), min(width, width - dx))
+            xl = slice(max(0, dx), min(width, width + dx))
             blocked[ys, xs] |= lethal[yl, xl]
     return blocked
 
@@ -225,7 +227,8 @@ class PlanningGrid:
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.robot_radius) or self.robot_radius < 0.0:
-            raise InvalidMap(f'robot_radius must be a finite number >= 0 m, got {self.robot_radius}')
+            raise InvalidMap('robot_radius must be a finite number >= 0 m, '
+                             f'got {self.robot_radius}')
         if not 1 <= self.occupied_threshold <= 100:
             raise InvalidMap(f'occupied_threshold must be in 1..100, got {self.occupied_threshold}')
         lethal = self.occupancy.lethal(self.occupied_threshold, self.allow_unknown)
@@ -238,7 +241,7 @@ class PlanningGrid:
     @classmethod
     def from_lethal(cls, lethal: np.ndarray, resolution: float = 1.0,
                     origin: tuple[float, float] = (0.0, 0.0),
-                    robot_radius: float = 0.0) -> 'PlanningGrid':
+                    robot_radius: float = 0.0) -> PlanningGrid:
         """A grid from a boolean obstacle array ``lethal[iy, ix]`` (tests, benchmarks)."""
         data = np.where(np.asarray(lethal, dtype=bool), OCCUPIED, FREE).astype(np.int8)
         return cls(OccupancyGrid(data, resolution, origin), robot_radius)

@@ -23,17 +23,27 @@ import rclpy
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from wmr_msgs.srv import PlanPath
 
-from wmr_planner.config import (PARAMETERS, PlannerConfig, build_config, build_grid,
-                                check_size, planning_grid)
+from wmr_msgs.srv import PlanPath
+from wmr_planner.config import (
+    PARAMETERS,
+    PlannerConfig,
+    build_config,
+    build_grid,
+    check_size,
+    planning_grid,
+)
 from wmr_planner.errors import GoalOutsideMap, InvalidMap, PlannerError, StartOutsideMap
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
 from wmr_planner.planning import plan_path, warm_up

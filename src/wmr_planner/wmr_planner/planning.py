@@ -12,15 +12,22 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from numba.core.errors import NumbaWarning
 
 from wmr_planner import aco, aco_thesis, astar
-from wmr_planner.errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, NoValidPath,
-                                StartOccupied, StartOutsideMap)
+from wmr_planner.errors import (
+    GoalOccupied,
+    GoalOutsideMap,
+    InvalidPlanner,
+    NoValidPath,
+    StartOccupied,
+    StartOutsideMap,
+)
 from wmr_planner.grid import PlanningGrid
 from wmr_planner.result import Budget, PlanResult
 from wmr_planner.smoothing import polyline_length, smooth

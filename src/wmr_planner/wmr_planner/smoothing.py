@@ -134,7 +134,8 @@ def _shortcut(blocked, lethal, ox, oy, resolution, radius, points, keep) -> int:
 def line_of_sight(grid: PlanningGrid, a, b) -> bool:
     """Whether the segment a -> b [m] is drivable (see the module docstring)."""
     ox, oy = grid.occupancy.origin
-    return bool(_segment_clear(np.ascontiguousarray(grid.blocked), np.ascontiguousarray(grid.lethal),
+    return bool(_segment_clear(np.ascontiguousarray(grid.blocked),
+                               np.ascontiguousarray(grid.lethal),
                                ox, oy, grid.resolution, grid.robot_radius,
                                float(a[0]), float(a[1]), float(b[0]), float(b[1])))
 

@@ -8,7 +8,8 @@ and holds the parameter-validation helpers both nodes use.
 from __future__ import annotations
 
 import importlib
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from rcl_interfaces.msg import (
     FloatingPointRange,

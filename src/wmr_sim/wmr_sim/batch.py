@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 import numpy as np
 
@@ -97,7 +97,7 @@ def simulate(controller: Controller, duration: float, *,
              initial_pose: Pose = (0.0, 0.0, 0.0),
              physics_step: float = PHYSICS_STEP,
              control_period: float = 0.01,
-             stop: Optional[StopCondition] = None,
+             stop: StopCondition | None = None,
              command_latency: float = 0.0) -> SimResult:
     """Run ``controller`` on the simulated robot for ``duration`` [s] of simulated time.
 
@@ -126,7 +126,8 @@ def simulate(controller: Controller, duration: float, *,
         raise ValueError(f'command_latency must be >= 0 s, got {command_latency!r}')
     pose = tuple(float(value) for value in initial_pose)
     if len(pose) != 3 or not all(math.isfinite(value) for value in pose):
-        raise ValueError(f'initial_pose must be three finite numbers (x, y, theta), got {initial_pose!r}')
+        raise ValueError('initial_pose must be three finite numbers (x, y, theta), '
+                         f'got {initial_pose!r}')
     total = max(1, int(math.ceil(duration / physics_step - 1e-9)))
     period = steps_in(control_period, physics_step, 'control_period')
     latency = 0 if command_latency == 0.0 else steps_in(command_latency, physics_step,

@@ -23,9 +23,10 @@ import os
 import signal
 import subprocess
 import time
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Iterable, Mapping, Sequence
+from typing import IO, Any
 
 import yaml
 
@@ -167,7 +168,7 @@ class NodeProcess:
                 pass
 
     def stop(self, timeout: float = 5.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL, each given ``timeout`` seconds; return the exit code."""
+        """SIGINT, then SIGTERM, then SIGKILL, each given ``timeout`` seconds; the exit code."""
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             if not self.alive():
                 break
@@ -250,7 +251,7 @@ class NodeGraph:
             time.sleep(0.02)
         return {p.label: p.stop(timeout) for p in reversed(self.processes)}
 
-    def __enter__(self) -> 'NodeGraph':
+    def __enter__(self) -> NodeGraph:
         return self
 
     def __exit__(self, *exc: object) -> None:

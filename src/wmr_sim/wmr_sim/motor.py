@@ -99,7 +99,8 @@ class DcMotor:
 
     def __init__(self, params: RobotParams = THESIS_ROBOT, physics_step: float = 1e-3) -> None:
         if not (math.isfinite(physics_step) and physics_step > 0.0):
-            raise ValueError(f'physics_step must be a positive number of seconds, got {physics_step!r}')
+            raise ValueError('physics_step must be a positive number of seconds, '
+                             f'got {physics_step!r}')
         self.params = params
         self.physics_step = physics_step  # [s]
         a, b = state_space(params)

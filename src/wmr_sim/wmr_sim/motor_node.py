@@ -41,18 +41,18 @@ import time
 from typing import Any
 
 import rclpy
-from rclpy.exceptions import ParameterException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from wmr_msgs.msg import WheelSpeeds
 
+from wmr_msgs.msg import WheelSpeeds
 from wmr_sim._ros_params import ROBOT_SPECS, ParameterSpec, declare_parameters, validate
 from wmr_sim.motor import DcMotor
 from wmr_sim.params import RobotParams
@@ -80,7 +80,8 @@ MOTOR_SPECS: dict[str, ParameterSpec] = {
 
 
 def side_from(name: str, parameter: str) -> str:
-    """The wheel side from the ``side`` parameter, else from the node name; ValueError if neither."""
+    """The wheel side from the ``side`` parameter, else from the node name (ValueError if
+    neither)."""
     if parameter:
         if parameter not in SIDES:
             raise ValueError(f"parameter side must be 'left' or 'right', got {parameter!r}")
@@ -116,7 +117,8 @@ class MotorNode(Node):
         self.voltage = 0.0  # [V] over the last physics step
         self.setpoint = 0.0  # [m/s] in force
         self.setpoint_stamp_ns: int | None = None  # its age reference (None: no command yet)
-        self.pending: list[tuple[int, int, float, int]] = []  # heap (apply_ns, seq, setpoint, age_ns)
+        # heap of (apply_ns, seq, setpoint, age_ns)
+        self.pending: list[tuple[int, int, float, int]] = []
         self.sequence = 0
         # lock-step with a controller: stamps of its answers, the tick waiting for one
         self.command_wait = values['command_wait']  # [s] wall

@@ -14,8 +14,9 @@ The thesis gives no wheel radius and no wheel separation; ``wheel_separation`` a
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any, Mapping
+from typing import Any
 
 __all__ = [
     'MOTOR_MODELS',
@@ -84,8 +85,8 @@ class RobotParams:
         return asdict(self)
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], base: 'RobotParams | None' = None
-                     ) -> 'RobotParams':
+    def from_mapping(cls, values: Mapping[str, Any], base: RobotParams | None = None
+                     ) -> RobotParams:
         """``base`` (default: the thesis robot) with the known keys of ``values`` replaced.
 
         Unknown keys are ignored, so a node's whole parameter dictionary can be passed.

@@ -111,7 +111,7 @@ class _RecordingThread(threading.Thread):
     log times are the middleware's receive timestamps, so taking later changes nothing.
     """
 
-    def __init__(self, node: 'RecordNode', writer: BagWriter) -> None:
+    def __init__(self, node: RecordNode, writer: BagWriter) -> None:
         super().__init__(name='recording', daemon=True)
         self.node = node
         self.writer = writer

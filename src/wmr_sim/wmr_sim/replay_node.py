@@ -22,8 +22,9 @@ import gc
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator
+from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time

@@ -7,8 +7,8 @@ PNG. Times on the x axes are sim seconds since the first message of the run.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from matplotlib.figure import Figure

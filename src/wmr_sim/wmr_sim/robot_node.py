@@ -29,16 +29,16 @@ from typing import Any
 
 import rclpy
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from wmr_msgs.msg import WheelSpeeds
 
+from wmr_msgs.msg import WheelSpeeds
 from wmr_sim._ros_params import ROBOT_SPECS, ParameterSpec, declare_parameters, validate
 from wmr_sim.kinematics import body_velocity, integrate_arc
 from wmr_sim.stamps import NS, stamp_ns, to_time
@@ -159,7 +159,8 @@ class RobotNode(Node):
         """/odom and /wheel_speeds at time_ns if due, then /clock."""
         stamp = to_time(self.time_ns)
         if self.time_ns >= self.next_publish_ns:
-            self.next_publish_ns = (self.time_ns // self.publish_period_ns + 1) * self.publish_period_ns
+            period = self.publish_period_ns
+            self.next_publish_ns = (self.time_ns // period + 1) * period
             radius = self.values['wheel_radius']
             v_left, v_right = radius * self.omegas['left'], radius * self.omegas['right']
             speed, omega = body_velocity(v_left, v_right, self.values['wheel_separation'])

@@ -151,7 +151,7 @@ class BagMetadata:
         return None
 
     @classmethod
-    def from_node(cls, node: Any, source: str = 'metadata') -> 'BagMetadata':
+    def from_node(cls, node: Any, source: str = 'metadata') -> BagMetadata:
         """Parse the mapping under ``rosbag2_bagfile_information`` (or a serialized_metadata).
 
         Raises:
@@ -201,7 +201,7 @@ class BagMetadata:
             raise BagFormatError(f'{source}: malformed bag metadata ({error})') from error
 
     @classmethod
-    def from_yaml(cls, text: str, source: str = 'metadata') -> 'BagMetadata':
+    def from_yaml(cls, text: str, source: str = 'metadata') -> BagMetadata:
         """Parse a ``metadata.yaml`` text (with the outer key) or a serialized_metadata."""
         node = _load_yaml(text, source)
         if isinstance(node, dict) and 'rosbag2_bagfile_information' in node:

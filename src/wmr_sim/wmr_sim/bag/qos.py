@@ -18,8 +18,9 @@ The nodes convert :class:`QosProfile` to and from ``rclpy.qos.QoSProfile``.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import yaml
 
@@ -104,7 +105,7 @@ class QosProfile:
         }
 
     @classmethod
-    def from_yaml_dict(cls, node: Any) -> 'QosProfile':
+    def from_yaml_dict(cls, node: Any) -> QosProfile:
         """Parse one profile written by rosbag2 version <= 8 (integers) or 9 (names).
 
         Raises:

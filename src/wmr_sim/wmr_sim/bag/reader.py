@@ -19,9 +19,9 @@ import io
 import mmap
 import os
 import struct
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError

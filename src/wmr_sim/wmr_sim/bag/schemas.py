@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import re
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from .errors import UnknownTypeError
@@ -76,7 +76,7 @@ def _share_directory(package: str) -> Path:
             'so its interfaces can be found') from error
 
 
-@lru_cache(maxsize=None)
+@cache
 def _msg_file_text(type_name: str) -> str:
     package, name = split_type_name(type_name)
     path = _share_directory(package) / 'msg' / f'{name}.msg'
@@ -110,7 +110,7 @@ def field_dependencies(text: str, package: str) -> list[str]:
     return sorted(dependencies)
 
 
-@lru_cache(maxsize=None)
+@cache
 def message_definition_text(type_name: str) -> str:
     """The complete ``ros2msg`` definition of ``type_name``: its .msg text and every dependency.
 
@@ -143,7 +143,7 @@ def message_definition(type_name: str) -> tuple[str, str, bytes]:
         message_definition_text(type_name).encode('utf-8')
 
 
-@lru_cache(maxsize=None)
+@cache
 def type_hash(type_name: str) -> str:
     """The RIHS01 type description hash of ``type_name`` from its installed ``<Type>.json``.
 

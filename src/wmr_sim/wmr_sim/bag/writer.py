@@ -20,9 +20,9 @@ The container format is the ``mcap`` library's; this module adds the ROS 2 conve
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
 
 from mcap.writer import CompressionType, Writer
 
@@ -248,7 +248,7 @@ class BagWriter:
         if self._closed:
             raise BagError(f'bag {self.directory} is closed')
 
-    def __enter__(self) -> 'BagWriter':
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
