@@ -8,10 +8,11 @@ The recorder and replay nodes, the report and the tests all use this package:
   SIGKILL it recovers every complete chunk and says how much in :attr:`BagReader.recovered`);
 * :mod:`~wmr_sim.bag.schemas` builds ``ros2msg`` schemas and type hashes from the installed
   interface files; :mod:`~wmr_sim.bag.qos` the ``offered_qos_profiles`` and rosbag2's QoS
-  adaptation rules; :mod:`~wmr_sim.bag.cdr` decodes payloads from the schema in the bag.
+  adaptation rules;
+* :meth:`BagReader.decode` decodes payloads from the schema stored in the bag with
+  mcap-ros2-support's decoder factory (no installed types, no rclpy needed).
 """
 
-from .cdr import DecodedMessage, MessageDecoder
 from .errors import BagError, BagFormatError, BagNotFoundError, UnknownTypeError
 from .metadata import BagMetadata, FileInformation, TopicInformation, TopicMetadata
 from .qos import (
@@ -34,9 +35,7 @@ __all__ = [
     'BagReader',
     'BagWriter',
     'DEFAULT_CHUNK_SIZE',
-    'DecodedMessage',
     'FileInformation',
-    'MessageDecoder',
     'QosProfile',
     'Recovery',
     'TopicInformation',

@@ -1,36 +1,35 @@
 """Read rosbag2 MCAP bags: a bag directory or a single ``.mcap`` file, complete or truncated.
 
-A complete file (footer and summary present) is read through its summary and chunk indexes,
-chunk CRCs checked: a corrupt chunk in it is a :class:`BagFormatError` naming the file. A
-file without a valid footer, e.g. left by a recorder killed with SIGKILL, is scanned record by
-record from the start: every record that is complete on disk is kept (schemas, channels and
-messages of every complete chunk), reading stops at the first incomplete or corrupt record, and
+A complete file (footer and summary present) is read through its summary and chunk indexes
+(the mcap library's seeking reader), chunk CRCs checked: a corrupt chunk in it is a
+:class:`BagFormatError` naming the file. A file without a valid footer, e.g. left by a recorder
+killed with SIGKILL, is read from the start with the mcap library's stream reader: every record
+that is complete on disk is kept (schemas, channels and messages of every complete chunk, each
+chunk's CRC checked), reading stops at the first incomplete or corrupt record, and
 :class:`Recovery` says how much was recovered and why reading stopped.
 
 Messages come out in log-time order (rosbag2's playback order) as :class:`BagMessage` with the
 payload bytes exactly as recorded; :meth:`BagReader.decode` decodes one with the schema stored
-in the bag (:mod:`wmr_sim.bag.cdr`), without rclpy.
+in the bag through mcap-ros2-support's decoder factory, without rclpy.
 """
 
 from __future__ import annotations
 
 import heapq
-import io
-import mmap
 import os
 import struct
-from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
-from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.records import Channel, Chunk, Footer, Header, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap_ros2.decoder import DecoderFactory
 
-from .cdr import DecodedMessage, MessageDecoder
 from .errors import BagError, BagFormatError, BagNotFoundError
 from .metadata import METADATA_FILENAME, BagMetadata, read_metadata_file
 from .qos import QosProfile, parse_qos_profiles
@@ -164,71 +163,75 @@ def _read_complete(path: Path, size: int) -> _StorageFile | str:
     return result
 
 
+class _BoundedFile:
+    """A read-only view of a file that never reads past its size, for the stream reader.
+
+    A corrupt length field inside an otherwise complete record would otherwise make a single
+    ``read`` allocate that many bytes; here it gets the rest of the file (and the record fails to
+    parse, which ends the scan as corruption).
+    """
+
+    def __init__(self, stream: Any, size: int) -> None:
+        self._stream = stream
+        self._size = size
+
+    def read(self, length: int = -1) -> bytes:
+        remaining = self._size - self._stream.tell()
+        return self._stream.read(remaining if length < 0 else min(length, remaining))
+
+    def tell(self) -> int:
+        return self._stream.tell()
+
+
 def _scan(path: Path, size: int, why: str) -> _StorageFile:
-    """Read a file record by record, keeping everything before the first incomplete record."""
+    """Read a file record by record, keeping everything before the first incomplete record.
+
+    The mcap library's stream reader splits the file into records; a chunk is kept only when it
+    is complete and its CRC matches, so a partly written chunk contributes nothing.
+    """
     result = _StorageFile(path, size)
     chunks = 0
     footer_seen = False
-    with open(path, 'rb') as stream:
-        data = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) if size else b''
-    try:
-        offset = len(MAGIC)
-        reason = 'the file ends exactly after a complete record'
-        while offset < size:
-            if offset + 9 > size:
-                reason = f'the file ends inside a record header at byte {offset}'
-                break
-            opcode = data[offset]
-            (length,) = struct.unpack_from('<Q', data, offset + 1)
-            end = offset + 9 + length
-            if end > size:
-                name = _opcode_name(opcode)
-                reason = (f'the file ends {size - offset} bytes into an incomplete {name} '
-                          f'record of {9 + length} bytes at byte {offset}')
-                break
-            body = ReadDataStream(io.BytesIO(data[offset + 9:end]))
-            try:
-                if opcode == Opcode.CHUNK:
-                    records = breakup_chunk(Chunk.read(body), validate_crc=True)
-                    chunks += 1
-                elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE,
-                                Opcode.HEADER, Opcode.METADATA, Opcode.FOOTER):
-                    records = [_read_top_level(opcode, body, length)]
-                else:
-                    records = []
-            except Exception as error:  # noqa: BLE001 - any decoding failure means corruption
-                reason = (f'corrupt {_opcode_name(opcode)} record at byte {offset} '
-                          f'({_reason(error)})')
-                break
+    offset = len(MAGIC)  # [bytes] end of the last complete record
+    reason = 'the file ends exactly after a complete record'
+    with open(path, 'rb') as raw:
+        stream = _BoundedFile(raw, size)
+        records = StreamReader(stream, emit_chunks=True, record_size_limit=size).records
+        try:
             for record in records:
-                _collect(result, record)
-            offset = end
-            if opcode == Opcode.FOOTER:
-                footer_seen = True
-                break
-    finally:
-        if isinstance(data, mmap.mmap):
-            data.close()
+                if isinstance(record, Chunk):
+                    contents = breakup_chunk(record, validate_crc=True)
+                    chunks += 1
+                else:
+                    contents = [record]
+                for item in contents:
+                    _collect(result, item)
+                offset = stream.tell()
+                if isinstance(record, Footer):
+                    footer_seen = True
+                    break
+        except Exception as error:  # noqa: BLE001 - any decoding failure ends the readable part
+            reason = _stop_reason(raw, offset, size, error)
     result.linear = True
     result.recovered_messages.sort(key=lambda m: m.log_time)
     if not footer_seen:  # a complete file without a usable summary is read linearly, no loss
-        result.recovery = Recovery(str(path), size, min(offset, size), chunks,
+        result.recovery = Recovery(str(path), size, offset, chunks,
                                    len(result.recovered_messages), f'{why}; {reason}')
     return result
 
 
-def _read_top_level(opcode: int, body: ReadDataStream, length: int):
-    if opcode == Opcode.SCHEMA:
-        return Schema.read(body)
-    if opcode == Opcode.CHANNEL:
-        return Channel.read(body)
-    if opcode == Opcode.MESSAGE:
-        return Message.read(body, length)
-    if opcode == Opcode.HEADER:
-        return Header.read(body)
-    if opcode == Opcode.METADATA:
-        return Metadata.read(body)
-    return Footer.read(body)
+def _stop_reason(stream: Any, offset: int, size: int, error: Exception) -> str:
+    """Why the record at ``offset`` (after the last complete one) could not be read."""
+    if offset >= size:
+        return 'the file ends exactly after a complete record'
+    if offset + 9 > size:
+        return f'the file ends inside a record header at byte {offset}'
+    stream.seek(offset)  # the record header (opcode, length) names what was cut
+    opcode, length = struct.unpack('<BQ', stream.read(9))
+    if offset + 9 + length > size:
+        return (f'the file ends {size - offset} bytes into an incomplete '
+                f'{_opcode_name(opcode)} record of {9 + length} bytes at byte {offset}')
+    return f'corrupt {_opcode_name(opcode)} record at byte {offset} ({_reason(error)})'
 
 
 def _collect(result: _StorageFile, record: object) -> None:
@@ -301,7 +304,7 @@ class BagReader:
         for storage in self.files:
             _check_ros2_channels(storage)
         self.topics = self._topic_summaries()
-        self._decoders: dict[str, MessageDecoder] = {}
+        self._decoders: dict[str, Callable[[bytes], Any]] = {}
 
     def _directory_files(self) -> list[Path]:
         if (self.path / METADATA_FILENAME).exists():
@@ -387,8 +390,13 @@ class BagReader:
                 channel.topic, summary.type, bytes(message.data), message.log_time,
                 message.publish_time, message.sequence)
 
-    def decoder(self, topic: str) -> MessageDecoder:
-        """The decoder of ``topic``'s type, built from the schema stored in the bag."""
+    def decoder(self, topic: str) -> Callable[[bytes], Any]:
+        """The decoder of ``topic``'s type (payload -> message), from the schema in the bag.
+
+        mcap-ros2-support's decoder factory builds it from the ``ros2msg`` text. The factory
+        caches decoders by schema id, which is only unique within one storage file, so each
+        type gets its own factory and this reader caches by type name.
+        """
         summary = self.topics.get(topic)
         if summary is None:
             raise BagError(f"{self.path}: no topic '{topic}' (topics: {sorted(self.topics)})")
@@ -397,17 +405,38 @@ class BagReader:
             if summary.schema_encoding != 'ros2msg':
                 raise BagFormatError(f"{self.path}: topic '{topic}' has schema encoding "
                                      f"'{summary.schema_encoding}', only ros2msg is decoded")
-            decoder = MessageDecoder(summary.schema_name, summary.schema_text)
+            schema = Schema(id=0, name=summary.schema_name, encoding=summary.schema_encoding,
+                            data=summary.schema_text.encode('utf-8'))
+            try:
+                decoder = DecoderFactory().decoder_for(summary.message_encoding, schema)
+            except Exception as error:  # noqa: BLE001 - the library's .msg parser, any failure
+                raise BagFormatError(f"{self.path}: topic '{topic}': schema "
+                                     f'{summary.schema_name} cannot be parsed '
+                                     f'({_reason(error)})') from error
+            if decoder is None:  # not cdr: refused when the bag was opened
+                raise BagFormatError(f"{self.path}: topic '{topic}' cannot be decoded")
             self._decoders[summary.type] = decoder
         return decoder
 
-    def decode(self, message: BagMessage) -> DecodedMessage:
-        """Decode a message of this bag (raises BagFormatError if it does not match its schema)."""
+    def decode(self, message: BagMessage) -> Any:
+        """Decode a message of this bag: an object with one attribute per field.
+
+        Numeric arrays come back as lists (``uint8[]``/``byte[]`` as bytes), nested messages as
+        objects; ``_type`` is ``pkg/Type``.
+
+        Raises:
+            BagFormatError: the payload does not match its schema (truncated, another type, an
+                encapsulation other than plain CDR), or the schema lacks a definition.
+        """
+        decoder = self.decoder(message.topic)
         try:
-            return self.decoder(message.topic).decode(message.data)
-        except BagFormatError as error:
+            _check_encapsulation(message.data)
+            return decoder(message.data)
+        except Exception as error:  # noqa: BLE001 - the library's decoder, any failure
             raise BagFormatError(f'{self.path}: message on {message.topic} at log time '
-                                 f'{message.log_time} ns: {error}') from error
+                                 f'{message.log_time} ns does not match its schema '
+                                 f'{self.topics[message.topic].schema_name} '
+                                 f'({_reason(error)})') from error
 
     def describe(self) -> str:
         """A short summary in the spirit of ``ros2 bag info``."""
@@ -448,9 +477,18 @@ def _topic_summary(path: Path, channel: Channel, schema: Schema | None) -> Topic
                         schema.data.decode('utf-8', errors='replace'))
 
 
-def _with_count(summary: TopicSummary, count: int) -> TopicSummary:
-    from dataclasses import replace
+def _check_encapsulation(data: bytes) -> None:
+    """Refuse payloads that are not plain CDR (``00 01`` little or ``00 00`` big endian).
 
+    The library's decoder reads only the byte-order bit of the 4-byte encapsulation header, so
+    it would silently misread another encapsulation (XCDR2, parameter lists) or garbage.
+    """
+    if len(data) >= 2 and (data[0] != 0 or data[1] not in (0, 1)):
+        raise BagFormatError(f'unsupported CDR encapsulation {bytes(data[:2]).hex()} '
+                             '(expected 0001 little or 0000 big endian)')
+
+
+def _with_count(summary: TopicSummary, count: int) -> TopicSummary:
     return replace(summary, message_count=count)
 
 
