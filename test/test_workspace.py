@@ -147,34 +147,117 @@ def test_ros2_run_layout(package: str, executable: str) -> None:
     assert (prefix / 'share' / package / 'package.xml').is_file()
 
 
-# Python import name -> the rosdep key a package.xml declares for it.
+# Python import name -> the rosdep key a package.xml declares for it (each key checked against
+# ros/rosdistro: docs/rosdep-keys.json, test_rosdep_keys.py). mcap and mcap_ros2 come with the
+# pip key mcap-ros2-support (pip installs mcap, and mcap zstandard and lz4, as its dependencies).
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'numba': 'python3-numba',
-               'matplotlib': 'python3-matplotlib', 'zstandard': 'python3-zstandard',
-               'PIL': 'python3-pil'}
+               'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil',
+               'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
+               'pytest': 'python3-pytest', 'scipy': 'python3-scipy',
+               'networkx': 'python3-networkx', 'control': 'python-control-pip',
+               'rosbags': 'python3-rosbags-pip'}
+# imported by tests only, with no rosdep key at all: pip-installed (requirements-test.txt), named
+# in a package.xml comment and in the README's install notes
+PIP_ONLY = {'skfuzzy': 'scikit-fuzzy'}
 
 
-def _imported_top_level_names(package: str) -> set[str]:
+def _imported_top_level_names(*directories: Path) -> set[str]:
+    """Top-level modules imported by the .py files under ``directories`` (subpackages too),
+    without the standard library and the directories' own modules."""
     import ast
     import sys
 
     names: set[str] = set()
-    for source in (REPO_ROOT / 'src' / package / package).glob('*.py'):
-        for node in ast.walk(ast.parse(source.read_text())):
-            if isinstance(node, ast.Import):
-                names.update(alias.name.split('.')[0] for alias in node.names)
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names.add(node.module.split('.')[0])
-    return {name for name in names
-            if name not in sys.stdlib_module_names and name not in ('__future__', package)}
+    local: set[str] = {directory.name for directory in directories}
+    for directory in directories:
+        for source in directory.rglob('*.py'):
+            local.add(source.stem)
+            for node in ast.walk(ast.parse(source.read_text())):
+                if isinstance(node, ast.Import):
+                    names.update(alias.name.split('.')[0] for alias in node.names)
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    names.add(node.module.split('.')[0])
+    return {name for name in names if name not in sys.stdlib_module_names
+            and name != '__future__' and name not in local}
+
+
+def _declared(xml: str, tags: str = r'(?:exec_|test_|build_)?depend') -> set[str]:
+    return set(re.findall(rf'<{tags}>([^<]+)</{tags}>', xml))
 
 
 @pytest.mark.parametrize('package', ['wmr_sim', 'wmr_control', 'wmr_planner'])
 def test_package_xml_declares_every_import(package: str) -> None:
-    """rosdep installs what package.xml names: each imported package must be declared."""
+    """rosdep installs what package.xml names: each imported package must be declared.
+
+    Every module of the package counts, subpackages (wmr_sim.bag) included.
+    """
     xml = (REPO_ROOT / 'src' / package / 'package.xml').read_text()
-    declared = set(re.findall(r'<(?:exec_)?depend>([^<]+)</(?:exec_)?depend>', xml))
-    needed = {ROSDEP_KEYS.get(name, name) for name in _imported_top_level_names(package)}
+    declared = _declared(xml, r'(?:exec_)?depend')
+    needed = {ROSDEP_KEYS.get(name, name)
+              for name in _imported_top_level_names(REPO_ROOT / 'src' / package / package)}
     assert needed - declared == set(), f'{package}/package.xml lacks {sorted(needed - declared)}'
+
+
+def test_test_bench_and_script_imports_are_declared_or_documented_pip_only() -> None:
+    """What the tests, benchmarks and scripts import is some package's dependency.
+
+    A module with no rosdep key is in PIP_ONLY, named in a package.xml comment and in the
+    README's install notes.
+    """
+    packages = list((REPO_ROOT / 'src').glob('*/package.xml'))
+    xmls = '\n'.join(p.read_text() for p in packages)
+    declared = _declared(xmls) | {p.parent.name for p in packages}
+    imported = _imported_top_level_names(*(REPO_ROOT / d for d in ('test', 'bench', 'scripts')))
+    needed = {ROSDEP_KEYS.get(name, name) for name in imported if name not in PIP_ONLY}
+    assert needed - declared == set(), f'no package.xml declares {sorted(needed - declared)}'
+    for module, distribution in PIP_ONLY.items():
+        assert module in imported, f'{module} is no longer imported: drop it from PIP_ONLY'
+        assert distribution in xmls and distribution in README, distribution
+
+
+def test_no_package_declares_a_key_known_not_to_exist() -> None:
+    # the keys issue 14 found missing from ros/rosdistro; their replacements are in ROSDEP_KEYS
+    xmls = '\n'.join(p.read_text() for p in (REPO_ROOT / 'src').glob('*/package.xml'))
+    assert not {'python3-zstandard', 'python3-control', 'mcap'} & _declared(xmls)
+
+
+def test_license_file_is_the_apache_license_every_package_declares() -> None:
+    text = (REPO_ROOT / 'LICENSE').read_text()
+    assert text.split()[:5] == ['Apache', 'License', 'Version', '2.0,', 'January']
+    assert 'TERMS AND CONDITIONS FOR USE, REPRODUCTION, AND DISTRIBUTION' in text
+    assert 'END OF TERMS AND CONDITIONS' in text
+    for xml in (REPO_ROOT / 'src').glob('*/package.xml'):
+        assert re.findall(r'<license>([^<]+)</license>', xml.read_text()) == ['Apache-2.0'], xml
+    for setup in (REPO_ROOT / 'src').glob('*/setup.py'):
+        assert "license='Apache-2.0'" in setup.read_text(), setup
+
+
+def _git_identities() -> set[tuple[str, str]]:
+    log = subprocess.run(['git', 'log', '--format=%an%x09%ae'], cwd=REPO_ROOT,
+                         capture_output=True, text=True)
+    if log.returncode != 0:
+        pytest.skip('not a git checkout')
+    return {tuple(line.split('\t')) for line in log.stdout.splitlines() if '\t' in line}
+
+
+def test_package_metadata_names_a_real_maintainer_and_one_version() -> None:
+    identities = _git_identities()
+    versions = set()
+    for xml_path in sorted((REPO_ROOT / 'src').glob('*/package.xml')):
+        xml = xml_path.read_text()
+        (maintainer,) = re.findall(r'<maintainer email="([^"]+)">([^<]+)</maintainer>', xml)
+        email, name = maintainer
+        assert (name, email) in identities, f'{xml_path}: {name} <{email}> is not in git log'
+        (version,) = re.findall(r'<version>([^<]+)</version>', xml)
+        setup = xml_path.parent / 'setup.py'
+        if setup.exists():
+            text = setup.read_text()
+            assert f"version='{version}'" in text and f"maintainer='{name}'" in text and \
+                f"maintainer_email='{email}'" in text, setup
+        if xml_path.parent.name.startswith('wmr_'):
+            versions.add(version)
+    # one version for the workspace's own packages, past the 0.1.0 they were first written as
+    assert len(versions) == 1 and versions != {'0.1.0'}, versions
 
 
 def test_readme_shows_the_two_commands_and_ci_runs_one() -> None:

@@ -2,9 +2,9 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>wmr_control</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Go-to-goal control of a differential-drive robot: the thesis's 15 P/PI/PID, fuzzy and hybrid laws behind one selectable controller node.</description>
-  <maintainer email="wmr@example.com">wmr developers</maintainer>
+  <maintainer email="maintainers@users.noreply.wmr.example">Wmr maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
@@ -18,6 +18,9 @@
   <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- the PID tests compare with python-control (a pip key); the fuzzy tests with scikit-fuzzy,
+       which has no rosdep key at all: pip install -r requirements-test.txt -->
+  <test_depend>python-control-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

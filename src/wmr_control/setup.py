@@ -6,7 +6,7 @@ package_name = 'wmr_control'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
@@ -15,8 +15,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    maintainer='wmr developers',
-    maintainer_email='wmr@example.com',
+    maintainer='Wmr maintainers',
+    maintainer_email='maintainers@users.noreply.wmr.example',
     description='Go-to-goal controller node with the 15 selectable thesis control laws.',
     license='Apache-2.0',
     entry_points={

@@ -2,9 +2,9 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>wmr_msgs</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Messages and services of the wmr wheeled-mobile-robot workspace: wheel speed commands, controller state and the PlanPath service.</description>
-  <maintainer email="wmr@example.com">wmr developers</maintainer>
+  <maintainer email="maintainers@users.noreply.wmr.example">Wmr maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>

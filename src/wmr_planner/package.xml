@@ -2,9 +2,9 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>wmr_planner</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Grid path planning (ACO as in the thesis, a practical ACO, and A*) on occupancy grids, served as the PlanPath ROS 2 service.</description>
-  <maintainer email="wmr@example.com">wmr developers</maintainer>
+  <maintainer email="maintainers@users.noreply.wmr.example">Wmr maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
