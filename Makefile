@@ -36,12 +36,16 @@ $(DEPS_STAMP): requirements.txt requirements-test.txt constraints.txt
 	    -r requirements.txt -r requirements-test.txt -c constraints.txt
 	@touch $@
 
+# src/tf2_msgs stands in for tf2_msgs, which has no wheel: when the underlay (a ROS install
+# sourced before make) has tf2_msgs, scripts/underlay_skips.sh makes colcon skip the stand-in so
+# the installed package is used (after sourcing one, `make clean` drops an earlier stand-in).
 $(BUILD_STAMP): $(DEPS_STAMP) $(SRC_FILES) scripts/venv_local_setup.sh
 	@echo "== colcon build"
 	@for sh in sh bash zsh; do cp scripts/venv_local_setup.sh $(VENV)/local_setup.$$sh; done
 	flock .build.lock bash -c 'export COLCON_CURRENT_PREFIX=$(VENV) && \
 	    source $(VENV)/local_setup.bash && unset COLCON_CURRENT_PREFIX && \
 	    colcon build --symlink-install --event-handlers console_direct- \
+	        $$(scripts/underlay_skips.sh tf2_msgs) \
 	        --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF'
 	@touch $@
 
