@@ -8,6 +8,7 @@ import math
 import os
 import re
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -22,14 +23,15 @@ WMR_INTERFACES = [
     ('wmr_msgs', 'msg', 'WheelSpeeds'),
     ('wmr_msgs', 'msg', 'ControllerState'),
     ('wmr_msgs', 'srv', 'PlanPath'),
+    ('wmr_msgs', 'action', 'NavigateToPose'),
 ]
 
 
 def _interface_files() -> list[tuple[str, str, str]]:
-    """Every .msg/.srv under src/wmr_msgs, so a new type cannot skip these tests."""
+    """Every .msg/.srv/.action under src/wmr_msgs, so a new type cannot skip these tests."""
     root = REPO_ROOT / 'src' / 'wmr_msgs'
     return sorted(('wmr_msgs', path.parent.name, path.stem)
-                  for kind in ('msg', 'srv') for path in (root / kind).glob(f'*.{kind}'))
+                  for kind in ('msg', 'srv', 'action') for path in (root / kind).glob(f'*.{kind}'))
 
 
 def test_interface_list_is_complete() -> None:
@@ -44,7 +46,14 @@ def _filled(message):
     """Set every field of a message to a non-default value, recursively."""
     for field, kind in message.get_fields_and_field_types().items():
         value = getattr(message, field)
-        if kind == 'string':
+        fixed = re.fullmatch(r'(\w+)\[(\d+)\]', kind)  # e.g. the goal id's uint8[16]
+        if fixed:
+            base, size = fixed.group(1), int(fixed.group(2))
+            element = 1.25 if base in ('float', 'double') else 7
+            setattr(message, field, [element] * size)
+        elif kind.startswith('sequence<'):
+            continue
+        elif kind == 'string':
             setattr(message, field, f'{field}-value')
         elif kind == 'boolean':
             setattr(message, field, True)
@@ -52,8 +61,6 @@ def _filled(message):
             setattr(message, field, 1.25)
         elif kind.startswith(('int', 'uint')):
             setattr(message, field, 7)
-        elif kind.startswith('sequence<'):
-            continue
         elif hasattr(value, 'get_fields_and_field_types'):
             _filled(value)
     return message
@@ -62,7 +69,14 @@ def _filled(message):
 @pytest.mark.parametrize('package,kind,name', WMR_INTERFACES)
 def test_interface_round_trips_through_cdr(package: str, kind: str, name: str) -> None:
     cls = _import(package, kind, name)
-    parts = [cls] if kind == 'msg' else [cls.Request, cls.Response]
+    if kind == 'msg':
+        parts = [cls]
+    elif kind == 'srv':
+        parts = [cls.Request, cls.Response]
+    else:  # the action's own parts and the wrappers rclpy.action sends them in
+        parts = [cls.Goal, cls.Result, cls.Feedback, cls.Impl.FeedbackMessage,
+                 cls.Impl.SendGoalService.Request, cls.Impl.SendGoalService.Response,
+                 cls.Impl.GetResultService.Request, cls.Impl.GetResultService.Response]
     for part in parts:
         message = _filled(part())
         data = serialize_message(message)
@@ -108,6 +122,83 @@ def test_plan_path_contract_matches_nav2_codes() -> None:
                         'planning_time': 'builtin_interfaces/Duration', 'iterations': 'uint32',
                         'error_code': 'uint16', 'error_msg': 'string'}.items():
         assert response[field] == kind
+
+
+def test_navigate_to_pose_contract_follows_nav2() -> None:
+    from wmr_msgs.action import NavigateToPose
+
+    assert NavigateToPose.Goal.get_fields_and_field_types() == {
+        'pose': 'geometry_msgs/PoseStamped', 'law': 'string', 'planner_id': 'string'}
+    # nav2_msgs/action/NavigateToPose (Jazzy) feedback, number_of_recoveries -> number_of_replans
+    assert NavigateToPose.Feedback.get_fields_and_field_types() == {
+        'current_pose': 'geometry_msgs/PoseStamped',
+        'navigation_time': 'builtin_interfaces/Duration',
+        'estimated_time_remaining': 'builtin_interfaces/Duration',
+        'number_of_replans': 'int16', 'distance_remaining': 'float'}
+    assert NavigateToPose.Result.get_fields_and_field_types() == {
+        'error_code': 'uint16', 'error_msg': 'string'}
+    codes = {name: value for name, value in vars(NavigateToPose.Result).items()
+             if name.isupper() and isinstance(value, int)}
+    # Nav2's Jazzy values where Nav2 has the code, wmr's own from 9010
+    assert {k: codes[k] for k in ('NONE', 'UNKNOWN', 'TF_ERROR')} == \
+        {'NONE': 0, 'UNKNOWN': 9000, 'TF_ERROR': 9002}
+    ours = {k: v for k, v in codes.items() if k not in ('NONE', 'UNKNOWN', 'TF_ERROR')}
+    assert set(ours) == {'INVALID_GOAL', 'INVALID_LAW', 'INVALID_PLANNER', 'NO_VALID_PATH',
+                         'PLANNER_UNAVAILABLE', 'CONTROLLER_FAILED', 'TIMEOUT'}
+    assert len(set(ours.values())) == len(ours) and all(9010 <= v < 9100 for v in ours.values())
+
+
+def test_navigate_to_pose_hashes_agree_with_rosbags() -> None:
+    """rosidl's RIHS01 of the goal, result and feedback, recomputed by rosbags (REP 2011)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    share = Path(get_package_share_directory('wmr_msgs')) / 'action'
+    installed = {h['type_name']: h['hash_string'] for h in
+                 json.loads((share / 'NavigateToPose.json').read_text())['type_hashes']}
+    sections = re.split(r'^---$', (share / 'NavigateToPose.action').read_text(), flags=re.M)
+    assert len(sections) == 3
+    for section, part in zip(sections, ('Goal', 'Result', 'Feedback')):
+        type_name = f'wmr_msgs/action/NavigateToPose_{part}'
+        store.register(get_types_from_msg(section, type_name))
+        assert store.hash_rihs01(type_name) == installed[type_name], part
+
+
+def test_navigate_to_pose_goal_feedback_and_result_through_rclpy_action(ros_probe) -> None:
+    """The generated action type works with rclpy.action: goal, feedback and result arrive."""
+    from rclpy.action import ActionClient, ActionServer
+
+    from wmr_msgs.action import NavigateToPose
+
+    def execute(goal_handle):
+        feedback = NavigateToPose.Feedback(distance_remaining=2.5, number_of_replans=1)
+        feedback.current_pose.pose.position.x = goal_handle.request.pose.pose.position.x - 2.5
+        goal_handle.publish_feedback(feedback)
+        time.sleep(0.2)  # let the feedback reach the client before the result
+        goal_handle.succeed()
+        return NavigateToPose.Result(error_code=NavigateToPose.Result.NONE)
+
+    server = ActionServer(ros_probe.node, NavigateToPose, 'navigate_to_pose', execute)
+    client = ActionClient(ros_probe.node, NavigateToPose, 'navigate_to_pose')
+    try:
+        assert client.wait_for_server(timeout_sec=10.0)
+        received = []
+        goal = NavigateToPose.Goal(law='f3mpi', planner_id='astar')
+        goal.pose.header.frame_id = 'map'
+        goal.pose.pose.position.x = 20.0
+        sent = client.send_goal_async(goal, feedback_callback=lambda m: received.append(m))
+        ros_probe.wait_for(sent.done, 10.0, 'the goal response')
+        handle = sent.result()
+        assert handle.accepted
+        result = handle.get_result_async()
+        ros_probe.wait_for(result.done, 10.0, 'the result')
+        assert result.result().result.error_code == NavigateToPose.Result.NONE
+        ros_probe.wait_for(lambda: received, 5.0, 'the feedback')
+        assert received[0].feedback.distance_remaining == 2.5
+        assert received[0].feedback.current_pose.pose.position.x == 17.5
+    finally:
+        client.destroy()
+        server.destroy()
 
 
 @pytest.mark.parametrize('package,kind,name', WMR_INTERFACES)

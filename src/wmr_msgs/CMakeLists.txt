@@ -7,12 +7,14 @@ find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WheelSpeeds.msg"
   "msg/ControllerState.msg"
   "srv/PlanPath.srv"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs
+  "action/NavigateToPose.action"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs
 )
 
 # The PyPI ROS 2 wheels export *__rosidl_generator_py targets whose

@@ -3,7 +3,7 @@
 <package format="3">
   <name>wmr_msgs</name>
   <version>0.2.0</version>
-  <description>Messages and services of the wmr wheeled-mobile-robot workspace: wheel speed commands, controller state and the PlanPath service.</description>
+  <description>Messages and services of the wmr wheeled-mobile-robot workspace: wheel speed commands, controller state, the PlanPath service and the NavigateToPose action.</description>
   <maintainer email="maintainers@users.noreply.wmr.example">Wmr maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,8 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
+  <!-- NavigateToPose: the goal, result and feedback wrappers of every ROS 2 action -->
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 
