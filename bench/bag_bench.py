@@ -6,7 +6,9 @@ For every topic of the bag it decodes each recorded payload with ``BagReader.dec
 schema stored in the bag, no installed types needed) and, as the baseline in the same run, with
 ``rclpy.serialization.deserialize_message`` into the installed message class (the C type
 support, what a node pays). It prints messages per second of both and their ratio, per topic and
-for the whole bag, and the time to open the bag and read every payload.
+for the whole bag, and how fast the bag is opened and every payload read: complete (through its
+summary and chunk index) and, as after a SIGKILLed recorder, cut in half (the
+recovery scan from the start, same-run ratio to the complete read).
 
 Without ``--bag`` it writes a bag with the mission's topics and rates (10 s of sim time, the
 thesis map) and decodes that; ``--bag runs/<stamp>/bag`` measures a real mission bag (the
@@ -116,8 +118,16 @@ def main(bag_path: Path | None, quick: bool) -> int:
             return 2
         read_rate = _best_rate(lambda: list(BagReader(bag_path).messages()), len(messages),
                                budget)
+        storage = bag_path if bag_path.is_file() else sorted(bag_path.glob('*.mcap'))[0]
+        cut = Path(work) / 'cut.mcap'
+        cut.write_bytes(storage.read_bytes()[:storage.stat().st_size // 2])
+        recovered = BagReader(cut)
+        kept = len(list(recovered.messages()))
+        scan_rate = _best_rate(lambda: list(BagReader(cut).messages()), kept, budget)
         print(f'bag_bench: {what}: {len(messages)} messages on {len(reader.topics)} topics')
         print(f'open + read every payload: {read_rate:,.0f} msg/s')
+        print(f'cut in half, recovered {kept} messages: {scan_rate:,.0f} msg/s '
+              f'({scan_rate / read_rate:.2f} x the complete read)')
         print(f'{"topic":28s} {"messages":>8s} {"wmr msg/s":>12s} {"rclpy msg/s":>12s} '
               f'{"ratio":>6s}')
         total_wmr = total_rclpy = 0.0

@@ -174,13 +174,16 @@ class _BoundedFile:
     def __init__(self, stream: Any, size: int) -> None:
         self._stream = stream
         self._size = size
+        self._position = stream.tell()  # [bytes] kept here: the reader reads field by field
 
     def read(self, length: int = -1) -> bytes:
-        remaining = self._size - self._stream.tell()
-        return self._stream.read(remaining if length < 0 else min(length, remaining))
+        remaining = self._size - self._position
+        data = self._stream.read(remaining if length < 0 else min(length, remaining))
+        self._position += len(data)
+        return data
 
     def tell(self) -> int:
-        return self._stream.tell()
+        return self._position
 
 
 def _scan(path: Path, size: int, why: str) -> _StorageFile:
