@@ -17,6 +17,7 @@ from wmr_sim.kinematics import (
     pose_derivative,
     step,
     turning_radius,
+    wheel_speeds,
 )
 
 SEPARATION = 0.43  # [m] deliberately not the default: nothing here depends on it
@@ -111,3 +112,26 @@ def test_core_imports_without_rclpy() -> None:
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == 'ok'
+
+
+# --- cmd_vel: body velocity <-> wheel speeds ------------------------------------------------
+
+def test_wheel_speeds_by_hand():
+    # V = 1 m/s, omega = 0.5 rad/s, L = 0.5 m: the wheels differ by omega L = 0.25 m/s about V
+    assert wheel_speeds(1.0, 0.5, 0.5) == (0.875, 1.125)
+    assert wheel_speeds(0.0, 2.0, 0.5) == (-0.5, 0.5)  # turning on the spot
+    assert wheel_speeds(0.4, 0.0, 0.5) == (0.4, 0.4)
+
+
+@pytest.mark.parametrize('linear, angular', [(1.0, 0.5), (-0.3, 1.7), (0.0, -2.0), (2.5, 0.0)])
+def test_wheel_speeds_invert_body_velocity(linear, angular):
+    v_left, v_right = wheel_speeds(linear, angular, SEPARATION)
+    assert body_velocity(v_left, v_right, SEPARATION) == pytest.approx((linear, angular))
+
+
+def test_a_twist_drives_the_circle_of_radius_v_over_omega():
+    # 1 m/s at 0.5 rad/s is a circle of radius 2 m: a quarter of it (pi s) from the origin
+    # heading +x ends at (2, 2) heading +y (eq. 3.4)
+    v_left, v_right = wheel_speeds(1.0, 0.5, SEPARATION)
+    x, y, theta = step((0.0, 0.0, 0.0), v_left, v_right, math.pi, SEPARATION)
+    assert (x, y, theta) == pytest.approx((2.0, 2.0, math.pi / 2), abs=1e-12)

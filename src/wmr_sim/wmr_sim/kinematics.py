@@ -3,7 +3,8 @@
 Conventions (REP-103): x forward, y left, theta counter-clockwise from the x axis [rad].
 V_L, V_R are the wheel rim speeds [m/s]; L is the wheel separation [m].
 
-* body velocity: V = (V_R + V_L) / 2 (eq. 3.5), omega = (V_R - V_L) / L (eq. 3.3);
+* body velocity: V = (V_R + V_L) / 2 (eq. 3.5), omega = (V_R - V_L) / L (eq. 3.3), and its
+  inverse V_L = V - omega L / 2, V_R = V + omega L / 2 (a cmd_vel twist to wheel speeds);
 * the pose follows eq. 3.6/3.9: dx/dt = V cos(theta), dy/dt = V sin(theta), dtheta/dt = omega.
 
 With constant wheel speeds over a step the robot moves on a straight line (V_L = V_R) or on a
@@ -31,6 +32,7 @@ __all__ = [
     'pose_derivative',
     'step',
     'turning_radius',
+    'wheel_speeds',
 ]
 
 Pose = tuple[float, float, float]  # (x [m], y [m], theta [rad])
@@ -39,6 +41,17 @@ Pose = tuple[float, float, float]  # (x [m], y [m], theta [rad])
 def body_velocity(v_left: float, v_right: float, wheel_separation: float) -> tuple[float, float]:
     """(V [m/s], omega [rad/s]) of the robot from the wheel rim speeds (eq. 3.5, 3.3)."""
     return 0.5 * (v_right + v_left), (v_right - v_left) / wheel_separation
+
+
+def wheel_speeds(linear: float, angular: float,
+                 wheel_separation: float) -> tuple[float, float]:
+    """(V_L, V_R) [m/s] wheel rim speeds that give the body velocity (V [m/s], omega [rad/s]).
+
+    The inverse of :func:`body_velocity` (eq. 3.5 and 3.3 solved for the wheels): what a
+    diff-drive base does with the ``linear.x`` and ``angular.z`` of a cmd_vel twist.
+    """
+    half_difference = 0.5 * angular * wheel_separation  # (V_R - V_L) / 2, eq. 3.3
+    return linear - half_difference, linear + half_difference
 
 
 def turning_radius(v_left: float, v_right: float, wheel_separation: float) -> float:
