@@ -50,6 +50,11 @@ COVERED = {
         'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
     'python scripts/report.py runs/demo/bag --out runs/demo/report':
         'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
+    # no rosdep here: every key it would resolve is checked against ros/rosdistro instead
+    'rosdep install --from-paths src --ignore-src -y':
+        'test_rosdep_keys.py::test_every_declared_key_is_in_the_verified_record',
+    'python scripts/check_rosdep_keys.py rosdistro':
+        'test_rosdep_keys.py::test_readme_check_command_as_written',
 }
 
 

@@ -157,6 +157,25 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, arguments, message):
     assert 'Traceback' not in completed.stderr
 
 
+def test_readme_check_command_as_written(tmp_path):
+    """The README's command, on a rosdistro-shaped directory holding exactly the recorded keys."""
+    readme = (REPO_ROOT / 'README.md').read_text()
+    (command,) = re.findall(r'^python scripts/check_rosdep_keys\.py .*$', readme, flags=re.M)
+    record = json.loads(RECORD.read_text())
+    python_keys = ''.join(
+        f'{key}:\n  ubuntu: [{key}]\n' for key, entry in record['keys'].items()
+        if entry['source'] != 'jazzy/distribution.yaml')
+    released = ' '.join(key for key, entry in record['keys'].items()
+                        if entry['source'] == 'jazzy/distribution.yaml')
+    rosdistro = fake_rosdistro(tmp_path / 'rosdistro', python_keys, released)
+    arguments = command.split()
+    assert arguments[2] == 'rosdistro'  # the checkout's directory, replaced by the fake one
+    completed = subprocess.run([sys.executable, arguments[1], str(rosdistro), *arguments[3:]],
+                               cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert f"{len(record['keys'])} keys found, 0 missing" in completed.stdout
+
+
 @pytest.mark.skipif(not os.environ.get('ROSDISTRO_DIR'),
                     reason='set ROSDISTRO_DIR to a ros/rosdistro checkout to check it live')
 def test_every_key_resolves_in_a_real_rosdistro_checkout():
