@@ -139,12 +139,13 @@ def test_navigate_to_pose_contract_follows_nav2() -> None:
         'error_code': 'uint16', 'error_msg': 'string'}
     codes = {name: value for name, value in vars(NavigateToPose.Result).items()
              if name.isupper() and isinstance(value, int)}
-    # Nav2's Jazzy values where Nav2 has the code, wmr's own from 9010
-    assert {k: codes[k] for k in ('NONE', 'UNKNOWN', 'TF_ERROR')} == \
-        {'NONE': 0, 'UNKNOWN': 9000, 'TF_ERROR': 9002}
-    ours = {k: v for k, v in codes.items() if k not in ('NONE', 'UNKNOWN', 'TF_ERROR')}
+    # nav2_msgs' NavigateToPose values (Kilted and later; Jazzy's defines only NONE) where Nav2
+    # has the code, wmr's own from 9010
+    nav2 = {'NONE': 0, 'UNKNOWN': 9000, 'TF_ERROR': 9002, 'TIMEOUT': 9003}
+    assert {k: codes[k] for k in nav2} == nav2
+    ours = {k: v for k, v in codes.items() if k not in nav2}
     assert set(ours) == {'INVALID_GOAL', 'INVALID_LAW', 'INVALID_PLANNER', 'NO_VALID_PATH',
-                         'PLANNER_UNAVAILABLE', 'CONTROLLER_FAILED', 'TIMEOUT'}
+                         'PLANNER_UNAVAILABLE', 'CONTROLLER_FAILED'}
     assert len(set(ours.values())) == len(ours) and all(9010 <= v < 9100 for v in ours.values())
 
 
