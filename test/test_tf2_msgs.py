@@ -144,3 +144,22 @@ def test_the_makefile_passes_the_skips_to_colcon():
     makefile = (REPO_ROOT / 'Makefile').read_text()
     assert re.search(r'colcon build .*\\\n\s+\$\$\(scripts/underlay_skips\.sh tf2_msgs\)',
                      makefile)
+
+
+def test_the_stand_in_refuses_to_shadow_an_installed_tf2_msgs(tmp_path):
+    """A plain `colcon build` on a ROS install stops with the way out instead of overlaying it."""
+    import shutil
+
+    if shutil.which('cmake') is None:
+        pytest.skip('cmake is not installed')
+    ros = ament_prefix(tmp_path / 'opt_ros_jazzy', 'tf2_msgs')
+    # the underlay alone: the check comes before anything else is looked up
+    environment = dict(os.environ, AMENT_PREFIX_PATH=str(ros))
+    completed = subprocess.run(
+        ['cmake', '-S', str(REPO_ROOT / 'src' / 'tf2_msgs'), '-B', str(tmp_path / 'build'),
+         f'-DCMAKE_INSTALL_PREFIX={tmp_path / "install"}'],
+        capture_output=True, text=True, env=environment, timeout=120)
+    assert completed.returncode != 0
+    output = ' '.join((completed.stdout + completed.stderr).split())
+    assert f'tf2_msgs is already installed in {ros}' in output
+    assert 'colcon build --packages-skip tf2_msgs' in output

@@ -6,6 +6,22 @@ project(tf2_msgs)
 # viewers on a full ROS install read our /tf. The Makefile skips this package when the underlay
 # has tf2_msgs. Upstream's FrameGraph service and LookupTransform action (tf2_ros' buffer server)
 # are not built: nothing here serves them.
+
+# A real tf2_msgs in the underlay must not be shadowed by this one (its tf2_ros and RViz load
+# tf2_msgs' libraries from the first prefix that has them, and these lack the service and action):
+# refuse to build when a prefix on AMENT_PREFIX_PATH other than this package's own install has
+# tf2_msgs in its ament index (scripts/underlay_skips.sh applies the same rule for make build).
+string(REPLACE ":" ";" _wmr_prefixes "$ENV{AMENT_PREFIX_PATH}")
+get_filename_component(_wmr_own "${CMAKE_INSTALL_PREFIX}" REALPATH)
+foreach(_wmr_prefix IN LISTS _wmr_prefixes)
+  get_filename_component(_wmr_real "${_wmr_prefix}" REALPATH)
+  if(NOT _wmr_real STREQUAL _wmr_own AND
+     EXISTS "${_wmr_prefix}/share/ament_index/resource_index/packages/tf2_msgs")
+    message(FATAL_ERROR "tf2_msgs is already installed in ${_wmr_prefix}: use it and skip "
+      "this stand-in, `colcon build --packages-skip tf2_msgs` (make build does so itself)")
+  endif()
+endforeach()
+
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
