@@ -156,6 +156,9 @@ def test_disc_ranges_in_closed_form():
     # beyond the tangent (sin a = 1/5, a = 11.54 deg) there is nothing
     assert ranges[192] == math.inf and ranges[168] == math.inf
     assert ranges[90] == math.inf and ranges[0] == math.inf  # sideways and behind
+    # a disc beyond range_max is not seen: 10.5 m to its edge
+    far = lidar.scan((0.0, 0.0, 0.0), np.array([[11.0, 0.0, 0.5]]))
+    assert np.all(far == math.inf)
     # the nearer of a disc and a wall
     wall = np.zeros((4, 20), dtype=bool)
     wall[:, 12] = True  # face at x = 12

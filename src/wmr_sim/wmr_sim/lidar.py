@@ -117,7 +117,8 @@ def _cast_scan(blocked: np.ndarray, origin_x: float, origin_y: float, resolution
         cos_a, sin_a = math.cos(theta + angles[i]), math.sin(theta + angles[i])
         _, grid_hit, _ = cast_ray(blocked, origin_x, origin_y, resolution, x, y, cos_a, sin_a,
                                   range_max, True, no_cells)
-        ranges[i] = min(grid_hit, _disc_hit(x, y, cos_a, sin_a, discs))
+        hit = min(grid_hit, _disc_hit(x, y, cos_a, sin_a, discs))
+        ranges[i] = hit if hit <= range_max else np.inf  # the grid walk stops at range_max
     return ranges
 
 
