@@ -1,4 +1,4 @@
-"""test/support/dynamic_truth.py, the independent checker for the dynamic graph tests, on
+"""test/dynamic_truth.py, the independent checker for the dynamic graph tests, on
 tracks whose closest approaches are worked out by hand."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import textwrap
 
 import numpy as np
 import pytest
-from support.dynamic_truth import clearances, read_obstacles
+from dynamic_truth import clearances, read_obstacles
 
 
 @pytest.fixture

@@ -247,7 +247,7 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'numba': 'pytho
                'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
                'pytest': 'python3-pytest', 'scipy': 'python3-scipy',
                'networkx': 'python3-networkx', 'control': 'python-control-pip',
-               'rosbags': 'python3-rosbags-pip'}
+               'rosbags': 'python3-rosbags-pip', 'shapely': 'python3-shapely'}
 # imported by tests only, with no rosdep key at all: pip-installed (requirements-test.txt), named
 # in a package.xml comment and in the README's install notes
 PIP_ONLY = {'skfuzzy': 'scikit-fuzzy'}

@@ -9,6 +9,8 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wmr_msgs</exec_depend>
+  <!-- the LiDAR and the scenario generator use its grid, ray traversal and maps -->
+  <exec_depend>wmr_planner</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
@@ -17,6 +19,10 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- the LiDAR's ray casting -->
+  <exec_depend>python3-numba</exec_depend>
+  <!-- the scenario generator writes map images -->
+  <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
@@ -33,6 +39,8 @@
   <test_depend>python3-scipy</test_depend>
   <test_depend>python-control-pip</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
+  <!-- exact geometry for the LiDAR, contact and scenario tests (shapely; requirements-test.txt) -->
+  <test_depend>python3-shapely</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,1 +1,0 @@
-"""Helpers shared by test modules (imported as ``support.<module>``; not tests themselves)."""
