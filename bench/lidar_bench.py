@@ -14,7 +14,9 @@ discs, as the world node does at 10 Hz of sim time. Three casters, in the same r
 It prints the median time per scan of each, its ratio to the numba DDA in the same run, the
 share of the 100 ms a 10 Hz scanner has (and of 25 ms, the wall time of a 10 Hz sim-time scan
 at the mission's real-time factor 4), and the largest range difference of each baseline from
-the numba DDA (0 expected for the python DDA). Absolute times depend on the machine.
+the numba DDA (0 expected for the python DDA). It also times what the planner does with each
+scan, ``wmr_planner.obstacle_layer.ObstacleLayer.update`` on the same map (Nav2's default 2.5 m
+marking and 3 m clearing ranges, and 10 m for both). Absolute times depend on the machine.
 
     python bench/lidar_bench.py [--quick]
 """
@@ -28,6 +30,7 @@ import time
 
 import numpy as np
 
+from wmr_planner.obstacle_layer import ObstacleLayer, ObstacleLayerParams
 from wmr_sim.lidar import Lidar, LidarParams
 
 SIDE = 1296  # [cells]
@@ -183,13 +186,30 @@ def main(argv: list[str] | None = None) -> int:
               f'({median / numba_median:8.1f} x numba)  {median / 0.1:7.2%} of 100 ms, '
               f'{median / 0.025:7.2%} of 25 ms;  max |dr| {difference:.2e} m, '
               f'{disagree} beams hit/miss differently')
+    layer_medians = {}
+    for name, layer_params in (('2.5/3 m', ObstacleLayerParams()),
+                               ('10/10 m', ObstacleLayerParams(obstacle_max_range=10.0,
+                                                               raytrace_max_range=10.0))):
+        layer = ObstacleLayer(blocked, RESOLUTION, ORIGIN, layer_params)
+        runs = [(pose, ranges) for pose, ranges in zip(poses, exact)]
+        layer.update(*runs[0], params.angle_min, params.angle_increment, params.range_min,
+                     params.range_max)  # compile
+        layer_medians[name], _ = median_time(
+            lambda pose, ranges, layer=layer: layer.update(
+                pose, ranges, params.angle_min, params.angle_increment, params.range_min,
+                params.range_max), runs * 3)
+        print(f'  {"obstacle layer " + name:<28} median '
+              f'{layer_medians[name] * 1e3:9.3f} ms/scan  '
+              f'({layer_medians[name] / numba_median:8.1f} x the numba scan)')
     python_exact = rows[1][2] < 1e-9 and rows[1][3] == 0
     print('\nClosing note: numba DDA median '
           f'{numba_median * 1e3:.3f} ms per 360-beam scan on {SIDE * SIDE / 1e6:.2f} M cells '
           f'(python DDA {python_median / numba_median:.0f} x slower, numpy march '
           f'{numpy_median / numba_median:.0f} x slower, same run); 10 Hz needs < 100 ms: '
           f'{"PASS" if numba_median < 0.1 else "FAIL"}; python DDA agrees exactly: '
-          f'{"PASS" if python_exact else "FAIL"}')
+          f'{"PASS" if python_exact else "FAIL"}; obstacle layer update '
+          f'{layer_medians["2.5/3 m"] * 1e3:.3f} ms (Nav2 ranges), '
+          f'{layer_medians["10/10 m"] * 1e3:.3f} ms (10 m)')
     return 0
 
 
