@@ -119,6 +119,20 @@ def test_exact_ranges_at_known_poses():
     assert ranges[90] == pytest.approx(12.5)
 
 
+def test_beams_grazing_a_corner():
+    # 1 m cells; the square [5, 6] x [4, 5] has its top-left corner at (5, 5). From (2, 2)
+    # facing 45 degrees, beam 180 passes through that corner exactly (touching: a hit at
+    # 3 sqrt 2), a beam a microradian lower enters its left face just below the corner, a
+    # microradian higher passes above it and sees nothing
+    blocked = np.zeros((8, 8), dtype=bool)
+    blocked[4, 5] = True
+    lidar = Lidar(blocked, 1.0, (0.0, 0.0), EXACT)
+    for offset, expected in ((0.0, 3.0 * math.sqrt(2.0)), (-1e-6, 3.0 * math.sqrt(2.0)),
+                             (1e-6, math.inf)):
+        ranges = lidar.scan((2.0, 2.0, math.pi / 4 + offset))
+        assert ranges[180] == pytest.approx(expected, abs=1e-5), offset
+
+
 def test_max_range_returns_are_inf_and_range_max_itself_is_a_measurement():
     blocked = np.zeros((10, 20), dtype=bool)
     blocked[:, 15] = True

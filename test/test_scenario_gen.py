@@ -204,12 +204,15 @@ def default_routes():
 
 @pytest.mark.parametrize('name', ['blocker', 'walker', 'door'])
 def test_the_shipped_examples_load_and_are_what_the_generator_writes(name):
+    # they are placed from today's default route: if the planner changes it, regenerate them
+    regenerate = 'run: python -m wmr_sim.scenario_gen thesis-examples data/scenarios'
     scenario = load_scenario(SHIPPED / f'{name}.yaml')
     expected, _header = thesis_examples()[name]
-    assert len(scenario) == len(expected)
+    assert len(scenario) == len(expected), regenerate
     for a, b in zip(scenario.obstacles, expected.obstacles, strict=True):
-        assert (a.radius, a.appear, a.vanish) == pytest.approx((b.radius, b.appear, b.vanish))
-        np.testing.assert_allclose(a.path, b.path)
+        assert (a.radius, a.appear, a.vanish) == pytest.approx((b.radius, b.appear, b.vanish)), \
+            regenerate
+        np.testing.assert_allclose(a.path, b.path, err_msg=regenerate)
 
 
 def test_the_shipped_blocker_and_door_stand_on_the_default_route_and_the_walker_crosses_it():
