@@ -10,6 +10,11 @@ sample, through the same driver, saturation and motor model as in the nodes.
 
 The node graph applies a command computed at tick t_k from the start of the next tick (see
 docs/architecture.md, "Timing"); ``command_latency=CLOCK_PERIOD`` reproduces that here.
+
+``model_error=ModelError(...)`` (``wmr_sim.model_error``) runs a robot that differs from the
+model: the motors, wheel radii and separation are the actual ones, while the driver and the
+odometry use the nominal ``params``; the controller then sees the odometry pose (with encoder
+noise) and ``SimResult`` holds both the true pose and the odometry.
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmr_sim.kinematics import Pose, integrate_arcs
-from wmr_sim.motor import DcMotor
+from wmr_sim.model_error import ModelError
+from wmr_sim.motor import DcMotor, DcMotorPair
 from wmr_sim.params import PHYSICS_STEP, THESIS_ROBOT, RobotParams
 
 __all__ = ['Controller', 'SimResult', 'StopCondition', 'simulate', 'steps_in']
@@ -47,6 +53,10 @@ class SimResult:
     cmd_right: np.ndarray  # [m/s]
     angle_left: np.ndarray  # [rad] wheel angles (what the motor nodes publish as position)
     angle_right: np.ndarray  # [rad]
+    # with a model error: the pose odometry estimated (what the controller saw), else None
+    odom_x: np.ndarray | None = None  # [m]
+    odom_y: np.ndarray | None = None  # [m]
+    odom_theta: np.ndarray | None = None  # [rad]
 
     @property
     def final_pose(self) -> Pose:
@@ -98,7 +108,8 @@ def simulate(controller: Controller, duration: float, *,
              physics_step: float = PHYSICS_STEP,
              control_period: float = 0.01,
              stop: StopCondition | None = None,
-             command_latency: float = 0.0) -> SimResult:
+             command_latency: float = 0.0,
+             model_error: ModelError | None = None) -> SimResult:
     """Run ``controller`` on the simulated robot for ``duration`` [s] of simulated time.
 
     Args:
@@ -114,6 +125,8 @@ def simulate(controller: Controller, duration: float, *,
             call; True ends the run there.
         command_latency: delay [s] (a multiple of ``physics_step``) between a controller call and
             its command reaching the motors; 0 by default, ``CLOCK_PERIOD`` in the node graph.
+        model_error: the actual robot's deviation from ``params`` (module docstring); the
+            controller and ``stop`` then get the odometry pose and the encoder's speeds.
 
     Raises:
         ValueError: bad arguments, or the controller returned something that is not two finite
@@ -135,12 +148,24 @@ def simulate(controller: Controller, duration: float, *,
 
     motor = DcMotor(params, physics_step)  # the same model for both wheels
     radius, separation = params.wheel_radius, params.wheel_separation
+    plant = motor
+    odometry = None  # (x, y, theta) arrays of the odometry pose, with a model error
+    if model_error is not None:
+        plant = DcMotorPair(model_error.plant(params, 0), model_error.plant(params, 1),
+                            physics_step)
+        true_radii = np.array(model_error.wheel_radii(params))
+        true_separation = model_error.separation(params)
+        noise = np.random.default_rng(model_error.noise_seed)
+        odometry = tuple(np.empty(total + 1) for _ in range(3))
+        for series, value in zip(odometry, pose, strict=True):
+            series[0] = value
     t = np.arange(total + 1) * physics_step
     x, y, theta = (np.empty(total + 1) for _ in range(3))
     states = np.empty((total + 1, motor.size, 2))  # [sample, motor state, (left, right)]
     commands = np.zeros((total + 1, 2))
     x[0], y[0], theta[0] = pose
     states[0, :, 0] = states[0, :, 1] = motor.initial_state()
+    seen = (x, y, theta) if odometry is None else odometry  # the pose the controller gets
 
     held = (0.0, 0.0)  # command in force [m/s]
     volts = np.zeros(2)  # the driver's armature voltages for it [V]
@@ -148,7 +173,7 @@ def simulate(controller: Controller, duration: float, *,
     end = total
     for start in range(0, total, period):
         now = float(t[start])
-        sample_pose = (float(x[start]), float(y[start]), float(theta[start]))
+        sample_pose = (float(seen[0][start]), float(seen[1][start]), float(seen[2][start]))
         measured = (radius * float(states[start, -2, 0]), radius * float(states[start, -2, 1]))
         pending.append((start + latency, _command(controller(now, sample_pose, measured), now)))
         if stop is not None and stop(now, sample_pose):
@@ -163,25 +188,54 @@ def simulate(controller: Controller, duration: float, *,
                 held = command
                 volts = np.array([motor.voltage(held[0]), motor.voltage(held[1])])
             until = stop_at if not pending else min(stop_at, max(pending[0][0], segment + 1))
-            states[segment + 1:until + 1] = motor.advance_states(states[segment], volts,
+            states[segment + 1:until + 1] = plant.advance_states(states[segment], volts,
                                                                  until - segment)
             angles = states[segment:until + 1, -1]  # wheel angles [rad], (steps + 1, 2)
             travel = radius * (angles[1:] - angles[:-1])  # [m] rolled per physics step
+            if odometry is not None:
+                _integrate_odometry(odometry, segment, until, travel, separation,
+                                    model_error.odometry_noise, noise)
+                travel = travel * (true_radii / radius)  # what the ground saw
             start_pose = (float(x[segment]), float(y[segment]), float(theta[segment]))
             (x[segment + 1:until + 1], y[segment + 1:until + 1],
-             theta[segment + 1:until + 1]) = integrate_arcs(start_pose, travel[:, 0],
-                                                            travel[:, 1], separation)
+             theta[segment + 1:until + 1]) = integrate_arcs(
+                start_pose, travel[:, 0], travel[:, 1],
+                separation if odometry is None else true_separation)
             commands[segment:until] = held
             segment = until
     else:
         commands[total] = _held_at(pending, total, held)
 
     keep = slice(0, end + 1)
+    rim = (radius, radius) if odometry is None else tuple(true_radii)
+    extra = {} if odometry is None else {
+        'odom_x': odometry[0][keep].copy(), 'odom_y': odometry[1][keep].copy(),
+        'odom_theta': odometry[2][keep].copy()}
     return SimResult(
         t=t[keep], x=x[keep], y=y[keep], theta=theta[keep],
-        v_left=radius * states[keep, -2, 0], v_right=radius * states[keep, -2, 1],
+        v_left=rim[0] * states[keep, -2, 0], v_right=rim[1] * states[keep, -2, 1],
         cmd_left=commands[keep, 0].copy(), cmd_right=commands[keep, 1].copy(),
-        angle_left=states[keep, -1, 0].copy(), angle_right=states[keep, -1, 1].copy())
+        angle_left=states[keep, -1, 0].copy(), angle_right=states[keep, -1, 1].copy(),
+        **extra)
+
+
+def _integrate_odometry(odometry: tuple[np.ndarray, np.ndarray, np.ndarray], segment: int,
+                        until: int, travel: np.ndarray, separation: float, noise_level: float,
+                        noise: np.random.Generator) -> None:
+    """Advance the odometry pose over samples segment..until from the encoders' travel [m].
+
+    The encoders count the wheel angle; odometry turns it into travel with the nominal
+    radius and integrates it with the nominal separation (as ``robot_node`` does). Noise:
+    variance ``noise_level**2 * |travel|`` per wheel and step.
+    """
+    if noise_level > 0.0:
+        travel = travel + noise_level * np.sqrt(np.abs(travel)) * noise.standard_normal(
+            travel.shape)
+    x, y, theta = odometry
+    start_pose = (float(x[segment]), float(y[segment]), float(theta[segment]))
+    (x[segment + 1:until + 1], y[segment + 1:until + 1],
+     theta[segment + 1:until + 1]) = integrate_arcs(start_pose, travel[:, 0], travel[:, 1],
+                                                    separation)
 
 
 if __name__ == '__main__':

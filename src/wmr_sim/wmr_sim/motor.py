@@ -28,6 +28,7 @@ from wmr_sim.params import THESIS_ROBOT, RobotParams
 
 __all__ = [
     'DcMotor',
+    'DcMotorPair',
     'armature_voltage',
     'expm',
     'state_space',
@@ -172,6 +173,33 @@ class DcMotor:
     def rim_speed(self, state: np.ndarray) -> float:
         """Wheel rim speed [m/s] = wheel radius * omega."""
         return self.params.wheel_radius * float(state[-2])
+
+
+class DcMotorPair:
+    """Two different motors (left, right) behind ``DcMotor.advance_states``'s interface.
+
+    The batch simulator's nominal robot drives both wheels with one ``DcMotor``; a robot whose
+    wheels differ (``wmr_sim.model_error``) steps each column with its own motor.
+    """
+
+    def __init__(self, left: RobotParams, right: RobotParams,
+                 physics_step: float = 1e-3) -> None:
+        if left.motor_model != right.motor_model:
+            raise ValueError('both wheels need the same motor model, got '
+                             f'{left.motor_model!r} and {right.motor_model!r}')
+        self.motors = (DcMotor(left, physics_step), DcMotor(right, physics_step))
+        self.size = self.motors[0].size
+        self.physics_step = physics_step
+
+    def initial_state(self) -> np.ndarray:
+        return self.motors[0].initial_state()
+
+    def advance_states(self, states: np.ndarray, voltages: np.ndarray, steps: int) -> np.ndarray:
+        """States after 1..steps physics steps, shape (steps, size, 2); voltages (2,) [V]."""
+        out = np.empty((steps, self.size, 2))
+        for wheel, motor in enumerate(self.motors):
+            out[:, :, wheel] = motor.advance(states[:, wheel], float(voltages[wheel]), steps)
+        return out
 
 
 if __name__ == '__main__':
