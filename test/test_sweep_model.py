@@ -52,7 +52,8 @@ def test_unequal_wheel_radii_turn_the_robot_on_the_exact_arc():
     rate = np.diff(run.theta[late]) / np.diff(run.t[late])
     assert np.allclose(rate, omega, rtol=1e-9)
     k = np.flatnonzero(late)[0]
-    centre = (run.x[k] - radius * math.sin(run.theta[k]), run.y[k] + radius * math.cos(run.theta[k]))
+    centre = (run.x[k] - radius * math.sin(run.theta[k]),
+              run.y[k] + radius * math.cos(run.theta[k]))
     distances = np.hypot(run.x[late] - centre[0], run.y[late] - centre[1])
     assert np.allclose(distances, abs(radius), rtol=1e-9)
     # odometry believes in equal nominal wheels: a straight line along x at 2 m/s
