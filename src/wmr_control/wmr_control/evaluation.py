@@ -34,9 +34,11 @@ import numpy as np
 
 from wmr_control.gains import THESIS_TARGETS
 from wmr_control.laws import LAW_NAMES
+from wmr_control.membership import MembershipFunctions
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig, WaypointFollower, heading_error
 from wmr_sim.batch import SimResult, simulate
+from wmr_sim.model_error import ModelError
 from wmr_sim.params import THESIS_ROBOT, RobotParams
 
 __all__ = ['RunMetrics', 'Run', 'run_goal', 'run_plan', 'run_thesis_targets', 'score',
@@ -109,9 +111,16 @@ def run_plan(law: str, waypoints: Sequence[Sequence[float]], *,
              gains: PidGains | None = None,
              initial_pose: Sequence[float] = (0.0, 0.0, 0.0),
              duration: float = 60.0, settle: float = 1.0,
-             control_period: float = 0.01, command_latency: float = 0.0) -> Run:
-    """Follow ``waypoints`` with ``law`` from ``initial_pose``; stop ``settle`` s after arrival."""
-    follower = WaypointFollower(law, follower_config, gains=gains)
+             control_period: float = 0.01, command_latency: float = 0.0,
+             membership: MembershipFunctions | None = None,
+             model_error: ModelError | None = None) -> Run:
+    """Follow ``waypoints`` with ``law`` from ``initial_pose``; stop ``settle`` s after arrival.
+
+    ``membership`` replaces the evenly spaced fuzzy terms; ``model_error`` runs a robot that
+    differs from ``params`` (the follower then steers by odometry; the run is scored on the
+    true pose).
+    """
+    follower = WaypointFollower(law, follower_config, gains=gains, membership=membership)
     follower.set_plan(waypoints, initial_pose)
     arrival: list[float] = []
 
@@ -127,7 +136,7 @@ def run_plan(law: str, waypoints: Sequence[Sequence[float]], *,
     result = simulate(controller, duration, params=params,
                       initial_pose=tuple(float(v) for v in initial_pose),
                       control_period=control_period, stop=stop,
-                      command_latency=command_latency)
+                      command_latency=command_latency, model_error=model_error)
     goal = tuple(float(v) for v in waypoints[-1])
     metrics = score(result, goal, follower_config.goal_tolerance, control_period)
     return Run(law, goal, result, metrics)

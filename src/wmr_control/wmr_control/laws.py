@@ -40,6 +40,7 @@ from dataclasses import dataclass, replace
 
 from wmr_control.fuzzy import MamdaniController
 from wmr_control.gains import THESIS_GAINS, ThesisTarget, nearest_thesis_target
+from wmr_control.membership import MembershipFunctions
 from wmr_control.pid import Pid, PidGains
 from wmr_control.rules import F3M, F5M, F7M, HEADING_LIMIT, RuleBase, build_controller
 from wmr_control.wheels import WheelSpeedLimiter, WheelSpeeds
@@ -114,6 +115,8 @@ class LawConfig:
     gains: PidGains | None = None  # PID gains; None for the pure fuzzy laws
     heading_universe: float = HEADING_LIMIT  # [rad] fuzzy heading universe is +-this
     max_wheel_speed: float = THESIS_ROBOT.max_wheel_speed  # [m/s] output, limit (fig. 3.14)
+    # fuzzy terms; None: evenly spaced (wmr's default, the thesis's figures are missing)
+    membership: MembershipFunctions | None = None
 
     def __post_init__(self) -> None:
         for name in ('distance_universe', 'heading_universe', 'max_wheel_speed'):
@@ -142,7 +145,8 @@ class ControlLaw:
             self._fuzzy = build_controller(
                 spec.rule_base, config.distance_universe,
                 heading_universe=(-config.heading_universe, config.heading_universe),
-                speed_universe=(0.0, config.max_wheel_speed))
+                speed_universe=(0.0, config.max_wheel_speed),
+                membership=config.membership)
         self.gains = _only_terms(config.gains, spec.pid_terms) if spec.uses_pid else None
         limit = config.max_wheel_speed
         self._distance_pid = Pid(self.gains, integral_limit=limit) if self.gains else None
@@ -210,11 +214,13 @@ def law_config_for(name: str, target: ThesisTarget, *,
                    distance_universe: float | None = None,
                    gains: PidGains | None = None,
                    heading_universe: float = LawConfig.heading_universe,
-                   max_wheel_speed: float = LawConfig.max_wheel_speed) -> LawConfig:
+                   max_wheel_speed: float = LawConfig.max_wheel_speed,
+                   membership: MembershipFunctions | None = None) -> LawConfig:
     """The thesis's configuration of law ``name`` for one of its targets.
 
     ``distance_universe`` and ``gains`` override the thesis's values (table 4.x gains,
-    the target's 14/32/63 m universe).
+    the target's 14/32/63 m universe); ``membership`` the evenly spaced fuzzy terms
+    (ignored by the conventional laws).
     """
     spec = law_spec(name)
     if gains is None and spec.uses_pid:
@@ -223,7 +229,8 @@ def law_config_for(name: str, target: ThesisTarget, *,
         distance_universe=target.distance_universe if distance_universe is None
         else distance_universe,
         gains=gains if spec.uses_pid else None,
-        heading_universe=heading_universe, max_wheel_speed=max_wheel_speed)
+        heading_universe=heading_universe, max_wheel_speed=max_wheel_speed,
+        membership=membership if spec.rule_base is not None else None)
 
 
 def make_law(name: str, target: ThesisTarget | None = None, *,
@@ -234,7 +241,8 @@ def make_law(name: str, target: ThesisTarget | None = None, *,
     ``distance`` [m] to an arbitrary goal: the gains are then those of the thesis
     target nearest in distance and the distance universe is ``distance`` itself
     (the thesis sets it to the initial distance to the goal). ``overrides`` go to
-    ``law_config_for`` (distance_universe, gains, heading_universe, max_wheel_speed).
+    ``law_config_for`` (distance_universe, gains, heading_universe, max_wheel_speed,
+    membership).
     """
     spec = law_spec(name)
     if target is None:

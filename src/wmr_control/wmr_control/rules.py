@@ -20,8 +20,12 @@ Term order, from one end of each universe to the other (NOTES on the thesis text
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from wmr_control.fuzzy import MamdaniController, evenly_spaced
+
+if TYPE_CHECKING:
+    from wmr_control.membership import MembershipFunctions
 from wmr_sim.params import THESIS_ROBOT
 
 __all__ = [
@@ -142,15 +146,27 @@ RULE_BASES: dict[str, RuleBase] = {base.name: base for base in (F3M, F5M, F7M)}
 
 def build_controller(rule_base: RuleBase, distance_max: float, *,
                      heading_universe: tuple[float, float] = HEADING_UNIVERSE,
-                     speed_universe: tuple[float, float] = SPEED_UNIVERSE) -> MamdaniController:
+                     speed_universe: tuple[float, float] = SPEED_UNIVERSE,
+                     membership: MembershipFunctions | None = None) -> MamdaniController:
     """The Mamdani controller of one rule base with evenly spaced triangular terms.
 
     ``distance_max`` [m] is the top of the distance universe (the thesis sets it to the
     initial distance to the goal: 14, 32 and 63 m for its three targets). The thesis's
     membership figures are missing; evenly spaced triangles are wmr's choice.
+    ``membership`` replaces them with other terms (``wmr_control.membership``: tuned
+    ones, or the thesis fit), given as fractions of the same universes.
     """
     if not distance_max > 0.0:
         raise ValueError(f'distance universe must be positive, got {distance_max} m')
+    if membership is not None:
+        distance = membership.variable('distance', rule_base.distance_terms[::-1], 0.0,
+                                       distance_max, 'm')
+        heading = membership.variable('heading', rule_base.heading_terms, *heading_universe,
+                                      'rad')
+        speed = membership.variable('speed', rule_base.speed_terms, *speed_universe, 'm/s')
+        return MamdaniController(distance, heading, speed,
+                                 right=[row[::-1] for row in rule_base.right],
+                                 left=[row[::-1] for row in rule_base.left])
     # the tables print distance far-first; the universe runs from zero distance upwards
     distance = evenly_spaced('distance_error', rule_base.distance_terms[::-1], 0.0,
                              distance_max, 'm')

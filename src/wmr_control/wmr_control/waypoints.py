@@ -45,6 +45,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from wmr_control.laws import ControlLaw, law_spec, make_law
+from wmr_control.membership import MembershipFunctions
 from wmr_control.pid import PidGains
 from wmr_control.rules import HEADING_LIMIT
 from wmr_control.wheels import STOP, WheelSpeeds
@@ -141,11 +142,13 @@ class WaypointFollower:
     """Drive a plan of waypoints with a named law; ``step(pose, dt)`` per control period."""
 
     def __init__(self, law: str = 'f3mpi', config: FollowerConfig = FollowerConfig(), *,
-                 gains: PidGains | None = None) -> None:
+                 gains: PidGains | None = None,
+                 membership: MembershipFunctions | None = None) -> None:
         law_spec(law)  # raises UnknownLawError with the valid names
         self.config = config
         self.law_name = law
         self.gains = gains  # None: the thesis's gains for the nearest target
+        self.membership = membership  # None: evenly spaced fuzzy terms
         self.law: ControlLaw | None = None
         self.waypoints: list[tuple[float, float]] = []
         self.index = 0
@@ -198,6 +201,8 @@ class WaypointFollower:
                      'distance_universe': universe}
         if self.gains is not None:
             overrides['gains'] = self.gains
+        if self.membership is not None:
+            overrides['membership'] = self.membership
         return make_law(self.law_name, distance=max(self._leg_distance, 1e-6), **overrides)
 
     @property
