@@ -131,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         return cli.fail(PROG, str(error), cli.EXIT_USAGE)
     except KeyboardInterrupt:
         return cli.fail(PROG, 'interrupted', cli.EXIT_FAILED)
+    except Exception as error:  # noqa: BLE001  (a script reports in one line, never a traceback)
+        return cli.fail(PROG, f'failed: {type(error).__name__}: {error}', cli.EXIT_FAILED)
     grouped = {}
     for law in args.laws:
         for which in settings:

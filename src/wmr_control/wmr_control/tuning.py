@@ -349,7 +349,10 @@ def tune(laws: Sequence[str], *, trials: int, population: int, seed: int,
         options = {'popsize': population, 'bounds': [list(space.low), list(space.high)],
                    'seed': int(np.random.SeedSequence([seed, 3, k]).generate_state(1)[0]) + 1,
                    'verbose': -9, 'maxiter': generations, 'tolfun': 0.0, 'tolx': 0.0,
-                   'tolfunhist': 0.0, 'tolstagnation': 10 ** 9, 'tolflatfitness': 10 ** 9}
+                   'tolfunhist': 0.0, 'tolstagnation': 10 ** 9, 'tolflatfitness': 10 ** 9,
+                   # no cap on the step size from the bound ranges: pycma 4.5 fails to apply
+                   # one to a 1-D search (the P law); the bounds themselves still hold
+                   'maxstd': math.inf}
         strategies[law] = cma.CMAEvolutionStrategy(list(space.x0), sigma, options)
     for generation in range(generations):
         asked = {law: strategies[law].ask() for law in laws}
