@@ -71,8 +71,10 @@ class Cluster:
             logging.getLogger(name).setLevel(logging.CRITICAL)
         try:
             if self.scheduler is None:
+                # loopback only; ':0' puts the scheduler's HTTP endpoints on a free port
                 self._local = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                           processes=True, dashboard_address=None,
+                                           processes=True, host='127.0.0.1',
+                                           dashboard_address=':0',
                                            silence_logs=logging.CRITICAL)
                 self._client = Client(self._local, timeout=self.connect_timeout)
             else:
