@@ -233,3 +233,16 @@ def test_bad_argument_from_the_shell_has_no_traceback_and_help_lists_exit_codes(
     assert done.stderr.count('\n') == 1 and 'Traceback' not in done.stderr
     help_text = _script('--help').stdout
     assert 'exit codes:' in help_text and '2  bad arguments' in help_text
+
+
+def test_tuning_and_sweep_cores_import_without_rclpy_or_dask():
+    code = ("import sys; sys.modules['rclpy'] = None; sys.modules['distributed'] = None\n"
+            "import wmr_control.membership, wmr_control.objective, wmr_control.tuning\n"
+            "import wmr_control.robustness, wmr_control.cluster, wmr_control.thesis_fit\n"
+            "import wmr_sim.model_error, wmr_sim.energy\n"
+            "from wmr_control.cluster import Cluster\n"
+            "with Cluster(workers=0) as c: print(c.map(abs, [-2]))\n")
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == '[2]'
