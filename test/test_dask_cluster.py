@@ -95,6 +95,10 @@ def cluster(tmp_path_factory) -> Iterator[str]:
             _stop(process)
         for process in processes:
             assert process.poll() is not None, f'{process.args} still running'
+            # killed children leave the process table once reaped: give them a moment
+            deadline = time.monotonic() + 20.0
+            while _signal_group(process, 0) and time.monotonic() < deadline:
+                time.sleep(0.2)
             assert not _signal_group(process, 0), f'children of {process.args} still running'
 
 
