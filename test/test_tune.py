@@ -21,7 +21,7 @@ from wmr_control.evaluation import run_goal
 from wmr_control.gains import THESIS_GAINS, THESIS_TARGETS
 from wmr_control.laws import LAW_NAMES, make_law
 from wmr_control.membership import MembershipFunctions, peaks_from_gaps
-from wmr_control.objective import A_REF, Weights, reference_energy, terms
+from wmr_control.objective import Weights, reference_acceleration, reference_energy, terms
 from wmr_control.rules import F5M, build_controller
 from wmr_control.tuning import (
     LawSetting,
@@ -182,10 +182,23 @@ def test_objective_terms_on_a_constructed_run():
     assert out['overshoot'] == pytest.approx(0.3, abs=1e-9)
     assert out['peak_acceleration'] == pytest.approx(2.0, rel=1e-6)
     assert out['arrival_speed'] == pytest.approx(2.0 * reach, rel=1e-6)
-    assert out['objective'] == pytest.approx(reach / 0.5 + 0.3 / 0.1 + 2.0 / A_REF, rel=1e-6)
+    scale = reference_acceleration()
+    assert out['objective'] == pytest.approx(reach / 0.5 + 0.3 / 0.1 + 2.0 / scale, rel=1e-6)
+    # the stop at the goal counts: 2 m/s to 0 within one 1 ms step
+    stopped = _result(t, x, np.zeros_like(t), np.zeros_like(t), np.where(t < 1.5, v, 0.0),
+                      np.where(t < 1.5, v, 0.0))
+    hard = terms(stopped, (1.0, 0.0), reached=True, reach_time=reach, heading_overshoot=0.0,
+                 settling=0.0, lower_bound=0.5, tolerance=0.1, weights=weights)
+    assert hard['peak_acceleration'] == pytest.approx(2.0 / 1e-3, rel=1e-6)
     missed = terms(run, (5.0, 0.0), reached=False, reach_time=math.nan, heading_overshoot=0.0,
                    settling=0.0, lower_bound=2.0, tolerance=0.1, weights=weights)
     assert missed['reach_time'] is None and missed['objective'] > 20.0
+
+
+def test_reference_acceleration_is_a_standing_start_through_the_lag():
+    """6 m/s through tau = 1.25 ms, sampled every 1 ms: 6 (1 - exp(-0.8)) / 1 ms."""
+    assert reference_acceleration() == pytest.approx(6.0 * (1.0 - math.exp(-0.8)) / 1e-3,
+                                                     rel=1e-9)
 
 
 def test_reference_energy_is_steady_full_speed():

@@ -9,21 +9,24 @@ batch simulator) is scored by ``terms(...)``:
   instant (0 when it stops short of or on the goal);
 - ``heading_overshoot`` [rad] and ``settling`` [s]: the heading's swing past its final value
   and its 2 % settling time (``evaluation.score``; the thesis's figs. 4.1-4.19);
-- ``peak_acceleration`` [m/s^2]: the largest wheel acceleration while the law drives, from the
-  end of the first control period to the reach instant. The start from rest (every law
-  steps from 0 to its first command, through eq. 3.28's 1.25 ms lag: some 3300 m/s^2 for a
-  6 m/s command) and the stop the follower commands at the goal are left out: they say
-  nothing about how the law steers; ``arrival_speed`` [m/s] (speed on entering the
-  tolerance disc, braked to 0 by the follower) reports the second;
+- ``peak_acceleration`` [m/s^2]: the largest wheel acceleration (difference quotient of
+  the rim speed over a physics step) from the end of the first control period to the end of
+  the run, the stop at the goal included: a law that arrives at full speed leaves the
+  follower a full-speed step to zero. The start from rest is left out: every law steps from
+  0 to its first command through eq. 3.28's 1.25 ms lag (about 3300 m/s^2 for 6 m/s),
+  whatever it does afterwards. ``arrival_speed`` [m/s] is the speed on entering the
+  tolerance disc;
 - ``energy`` [J]: electrical energy both motors draw (``wmr_sim.energy``);
 - ``objective``: the weighted sum (``Weights``) of the dimensionless terms
 
       w_time T / T_lb + w_overshoot overshoot / tol + w_settling settling / T_lb
-      + w_smoothness peak_acceleration / A_REF + w_energy energy / E_ref
+      + w_smoothness peak_acceleration / A_ref + w_energy energy / E_ref
 
-  with E_ref the energy of driving the straight-line distance at the wheel speed limit in
-  steady state. A run that does not reach the goal scores ``FAIL_OBJECTIVE`` plus ten times
-  the fraction of the distance left, so the search still sees which miss is closer.
+  with A_ref the peak acceleration of a standing start at the wheel speed limit (the most a
+  wheel can do, ``reference_acceleration``) and E_ref the energy of driving the straight-line
+  distance at the wheel speed limit in steady state. A run that does not reach the goal
+  scores ``FAIL_OBJECTIVE`` plus ten times the fraction of the distance left, so the search
+  still sees which miss is closer.
 """
 
 from __future__ import annotations
@@ -31,18 +34,18 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
+from functools import lru_cache
 
 import numpy as np
 
-from wmr_sim.batch import SimResult
+from wmr_sim.batch import SimResult, simulate
 from wmr_sim.energy import wheel_energy
 from wmr_sim.model_error import ModelError
-from wmr_sim.params import THESIS_ROBOT, RobotParams
+from wmr_sim.params import PHYSICS_STEP, THESIS_ROBOT, RobotParams
 
-__all__ = ['A_REF', 'DEFAULT_WEIGHTS', 'FAIL_OBJECTIVE', 'TERM_NAMES', 'Weights',
-           'reference_energy', 'terms']
+__all__ = ['DEFAULT_WEIGHTS', 'FAIL_OBJECTIVE', 'TERM_NAMES', 'Weights',
+           'reference_acceleration', 'reference_energy', 'terms']
 
-A_REF = 100.0  # [m/s^2] smoothness scale: a 0.18 m/s command step through the 1.25 ms lag
 FAIL_OBJECTIVE = 20.0  # objective of a run that never reaches the goal (plus the miss)
 
 
@@ -53,7 +56,7 @@ class Weights:
     time: float = 1.0
     overshoot: float = 1.0
     settling: float = 0.1
-    smoothness: float = 0.1
+    smoothness: float = 0.25
     energy: float = 0.1
 
     def __post_init__(self) -> None:
@@ -84,6 +87,15 @@ DEFAULT_WEIGHTS = Weights()
 TERM_NAMES = ('reached', 'reach_time', 'bound_ratio', 'overshoot', 'heading_overshoot',
               'settling', 'peak_acceleration', 'arrival_speed', 'energy', 'final_distance',
               'objective')
+
+
+@lru_cache(maxsize=8)
+def reference_acceleration(params: RobotParams = THESIS_ROBOT,
+                           physics_step: float = PHYSICS_STEP) -> float:
+    """A_ref [m/s^2]: the peak difference quotient of a standing start to the speed limit."""
+    run = simulate(lambda t, pose, measured: (params.max_wheel_speed,) * 2, 0.05,
+                   params=params, physics_step=physics_step)
+    return float(np.max(np.diff(run.v_left) / np.diff(run.t)))
 
 
 def reference_energy(distance: float, params: RobotParams = THESIS_ROBOT) -> float:
@@ -123,10 +135,9 @@ def terms(result: SimResult, goal: tuple[float, float], *, reached: bool, reach_
     reach_index = int(inside[0]) if inside.size else None
     step = float(result.t[1] - result.t[0]) if len(result.t) > 1 else control_period
     first = max(1, int(round(control_period / step)))
-    stop = reach_index if reach_index is not None else len(result.t) - 1
     wheels = np.stack([result.v_left, result.v_right])
-    if stop > first:
-        peak = float(np.max(np.abs(np.diff(wheels[:, first:stop + 1], axis=1)))) / step
+    if len(result.t) > first + 1:
+        peak = float(np.max(np.abs(np.diff(wheels[:, first:], axis=1)))) / step
     else:
         peak = 0.0
     arrival = (0.5 * float(result.v_left[reach_index] + result.v_right[reach_index])
@@ -140,7 +151,7 @@ def terms(result: SimResult, goal: tuple[float, float], *, reached: bool, reach_
         objective = (weights.time * reach_time / lower_bound
                      + weights.overshoot * overshoot / tolerance
                      + weights.settling * settling / lower_bound
-                     + weights.smoothness * peak / A_REF
+                     + weights.smoothness * peak / reference_acceleration(params, step)
                      + weights.energy * energy / reference_energy(initial, params))
     else:
         left = float(distance[-1])
