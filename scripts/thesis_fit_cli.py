@@ -33,7 +33,7 @@ def run(args) -> dict:
           f'right {WORKED_EXAMPLE["right"]}, left {WORKED_EXAMPLE["left"]} m/s) and table 4.6 '
           '(F3M: ' + ', '.join(f'{t.name} {s} s' for t, s in zip(THESIS_TARGETS, thesis,
                                                                    strict=True)) + ')')
-    print(_row('worked example only:', result.example_only['assessment']))
+    print(_row('stage 1 (static):', result.example_only['assessment']))
     print(_row('example and table:', result.combined['assessment']))
     for name, rows in result.combined['membership'].items():
         print(f'  {name:8s} ' + '  '.join(

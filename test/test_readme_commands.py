@@ -50,6 +50,32 @@ COVERED = {
         'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
     'python scripts/report.py runs/demo/bag --out runs/demo/report':
         'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
+    # tuning and robustness (README "Tuning and robustness"; test_tune_readme.py,
+    # test_dask_cluster.py)
+    'python scripts/tune.py --laws f3mpi,pid --trials 10 --population 5 --seed 1 '
+    '--json tuned.json': 'test_tune_readme.py::test_small_commands_run_as_written',
+    'python scripts/sweep.py --laws f3mpi,pid --samples 3 --seed 1 --tuned tuned.json '
+    '--json sweep.json': 'test_tune_readme.py::test_small_commands_run_as_written',
+    'dask scheduler --host 127.0.0.1 --port 8786':
+        'test_dask_cluster.py::test_sweep_on_the_cluster_is_identical_to_the_local_run',
+    'dask worker tcp://127.0.0.1:8786 --nthreads 1':
+        'test_dask_cluster.py::test_sweep_on_the_cluster_is_identical_to_the_local_run',
+    'python scripts/sweep.py --laws f3mpi,pid --samples 3 --seed 1 '
+    '--scheduler tcp://127.0.0.1:8786 --json sweep.json':
+        'test_dask_cluster.py::test_sweep_on_the_cluster_is_identical_to_the_local_run',
+    # the full budget takes most of an hour: its committed output is checked instead
+    'python scripts/tune.py --laws all --trials 300 --population 10 --seed 0 '
+    '--json data/tuning/tuned.json':
+        'test_tune_readme.py::test_committed_tuning_is_what_the_full_command_asks',
+    'python scripts/sweep.py --laws all --samples 50 --seed 0 --tuned data/tuning/tuned.json '
+    '--json data/tuning/sweep.json':
+        'test_tune_readme.py::test_committed_sweep_is_what_the_full_command_asks',
+    'python scripts/plot_tuning.py --tuned data/tuning/tuned.json '
+    '--sweep data/tuning/sweep.json --out docs/images':
+        'test_tune_readme.py::test_plot_command_writes_both_figures',
+    'python scripts/tune.py --fit-thesis --trials 960 --population 16 --seed 0 '
+    '--json data/tuning/thesis_fit.json':
+        'test_tune_readme.py::test_thesis_fit_file_is_what_its_command_asks',
 }
 
 

@@ -8,13 +8,16 @@ error -0.495 rad -> right 2.63 m/s, left 3.06 m/s, "only two given rules are fir
 the F3M row of table 4.6 (5.6, 6.3, 11.2 s to (10, 10), (30, 10), (60, 20)).
 
 ``TriangleSpace`` is that shape without further assumptions: per variable three triangles
-(left foot, peak, right foot) anywhere on [-0.5, 1.5] of the universe (as fractions, so
-the same set serves the 14, 32 and 63 m universes), ordered by peak so the labels keep their
-meaning (Zo below Mi below Fr, ...), the input universes covered. ``fit`` searches it with
-CMA-ES in two stages: the worked example alone (a static inference, cheap), then the worked
-example and table 4.6 together (three simulations per candidate) from the first stage's
-best. A set *matches* when both wheel speeds are within 0.02 m/s of the thesis's and each
-reach time within 10 %.
+(left foot, peak, right foot), the peak on the universe and the feet anywhere (as fractions
+of the universe, so the same set serves the 14, 32 and 63 m universes), ordered by peak so
+the labels keep their meaning (Zo at zero distance below Mi below Fr, Ze at zero heading
+error between Ne and Po), the input universes covered. ``fit`` searches it with
+CMA-ES in two stages: the worked example and a static necessary condition of table 4.6 (a
+cruise speed of at least 5.13 m/s, ``cruise_speed``; both cheap), then the worked example
+and table 4.6 together (three simulations per candidate) from the first stage's
+best, minimising the root mean square of the five errors (two speeds over 0.02 m/s, three
+times over 10 %). A set *matches* when both wheel speeds are within 0.02 m/s of the thesis's
+and each reach time within 10 %.
 """
 
 from __future__ import annotations
@@ -46,18 +49,18 @@ INVALID = 1e3  # loss of a set that leaves part of an input universe uncovered
 class TriangleSpace:
     """x (25 numbers) <-> three triangles per variable (module docstring).
 
-    The labels keep their meaning: distance Zo peaks at zero distance, Mi below Fr (both in
-    (0, 1.5] of the universe); heading Ze peaks at zero error, Ne below it and Po above it
-    (within half a universe beyond its end); the three speed terms, ordered by peak, anywhere
-    on [-0.5, 1.5] of 0-6 m/s. Every foot is free (ln of its distance from the peak, 0.01 to
-    2 universes): triangles may be narrow or wide, symmetric or not, and need not meet.
+    The labels keep their meaning and every peak lies on its universe: distance Zo peaks at
+    zero distance, Mi below Fr; heading Ze peaks at zero error, Ne below it and Po above it
+    (within +-1 rad); the three speed terms, ordered by peak, within 0-6 m/s. Every foot is
+    free (ln of its distance from the peak, 0.01 to 2 universes): triangles may be narrow or
+    wide, symmetric or not, reach beyond the universe, and need not meet.
     """
 
     VARIABLES = ('distance', 'heading', 'speed')
     # (low, high) of each free peak, in fractions of the universe; fixed peaks are floats
-    PEAKS = {'distance': (0.0, (0.0, 1.5), (0.0, 1.5)),
-             'heading': ((-0.5, 0.5), 0.5, (0.5, 1.5)),
-             'speed': ((-0.5, 1.5), (-0.5, 1.5), (-0.5, 1.5))}
+    PEAKS = {'distance': (0.0, (0.0, 1.0), (0.0, 1.0)),
+             'heading': ((0.0, 0.5), 0.5, (0.5, 1.0)),
+             'speed': ((0.0, 1.0), (0.0, 1.0), (0.0, 1.0))}
     WIDTH_RANGE = (math.log(0.01), math.log(2.0))  # ln of a foot's distance from the peak
 
     def __init__(self) -> None:
@@ -123,13 +126,37 @@ def worked_example(membership: MembershipFunctions) -> tuple[float, float, int] 
     return speeds.right, speeds.left, fired
 
 
+def cruise_speed(membership: MembershipFunctions) -> float:
+    """The slowest mean wheel speed [m/s] at 30-90 % of a 32 m universe, |heading| <= 0.3 rad.
+
+    Table 4.6's 11.2 s over the 63.2 m to (60, 20) is an average of 5.64 m/s, at least
+    63.2 / (1.1 * 11.2) = 5.13 m/s within the 10 % a match allows: a law that cruises slower
+    over most of the distance cannot match. Stage 1 uses this static necessary condition to
+    steer away from sets that only fit the worked example.
+    """
+    try:
+        controller = build_controller(F3M, 32.0, membership=membership)
+    except ValueError:
+        return 0.0
+    speeds = [0.5 * sum(controller.infer(x * 32.0, e)) for x in (0.3, 0.6, 0.9)
+              for e in (0.0, 0.1, 0.3)]
+    slowest = min(speeds)
+    return slowest if math.isfinite(slowest) else 0.0
+
+
+CRUISE_NEEDED = 63.25 / (1.1 * 11.2)  # [m/s] (cruise_speed)
+
+
 def _example_loss(membership: MembershipFunctions) -> float:
+    """Stage 1: the worked example's worst speed error over 0.02 m/s, plus the shortfall of
+    the cruise speed below what table 4.6 needs (over 0.05 m/s)."""
     out = worked_example(membership)
     if out is None:
         return INVALID
     right, left, _ = out
-    return max(abs(right - WORKED_EXAMPLE['right']), abs(left - WORKED_EXAMPLE['left'])) \
+    error = max(abs(right - WORKED_EXAMPLE['right']), abs(left - WORKED_EXAMPLE['left'])) \
         / SPEED_TOLERANCE
+    return error + max(0.0, CRUISE_NEEDED - cruise_speed(membership)) / 0.05
 
 
 def reach_times(membership: MembershipFunctions) -> list[tuple[float, float]] | None:
@@ -165,19 +192,25 @@ def assess(membership_dict: dict) -> dict:
     right, left, fired = example
     relative = [error for _, error in times]
     times = [t for t, _ in times]
+    errors = [abs(right - WORKED_EXAMPLE['right']) / SPEED_TOLERANCE,
+              abs(left - WORKED_EXAMPLE['left']) / SPEED_TOLERANCE,
+              *(error / TIME_TOLERANCE for error in relative)]
     speed_error = max(abs(right - WORKED_EXAMPLE['right']), abs(left - WORKED_EXAMPLE['left']))
-    loss = max(speed_error / SPEED_TOLERANCE, max(relative) / TIME_TOLERANCE)
+    # the search minimises the root mean square of the five normalised errors (smoother than
+    # their maximum); a set matches when the largest is within its tolerance
+    loss = math.sqrt(sum(e * e for e in errors) / len(errors))
+    worst = max(errors)
     return {'valid': True, 'right': right, 'left': left, 'rules_fired': fired,
             'reach_times': [None if not math.isfinite(t) else t for t in times],
             'relative_time_errors': relative, 'speed_error': speed_error,
-            'loss': loss, 'match': bool(loss <= 1.0)}
+            'loss': loss, 'worst_normalised_error': worst, 'match': bool(worst <= 1.0)}
 
 
 @dataclass(frozen=True)
 class FitResult:
     """The best set of each stage and its assessment."""
 
-    example_only: dict  # stage 1: membership, loss (worked example alone), assessment
+    example_only: dict  # stage 1: membership, its stage-1 loss, assessment
     combined: dict  # stage 2: membership and assessment
     evaluations: tuple[int, int]
 
@@ -201,7 +234,7 @@ def fit(*, example_trials: int = 3000, trials: int = 400, population: int = 16,
                'tolstagnation': 10 ** 9, 'tolflatfitness': 10 ** 9, 'maxstd': math.inf}
     start = space.encode(even_triangles())
 
-    # stage 1: the worked example alone, in this process (microseconds per candidate)
+    # stage 1: the worked example and the cruise speed, in this process (static inferences)
     strategy = cma.CMAEvolutionStrategy(list(start), 0.3, {**options, 'seed': seed + 1})
     best_x, best_loss = start, _example_loss(space.decode(start))
     for _ in range(max(1, example_trials // population)):
@@ -217,7 +250,7 @@ def fit(*, example_trials: int = 3000, trials: int = 400, population: int = 16,
         progress(1)
 
     # stage 2: worked example and table 4.6 together, from stage 1's best
-    strategy = cma.CMAEvolutionStrategy(list(best_x), 0.15, {**options, 'seed': seed + 2})
+    strategy = cma.CMAEvolutionStrategy(list(best_x), 0.3, {**options, 'seed': seed + 2})
     best = (stage1_assessed['loss'], stage1, stage1_assessed)
     generations = max(1, trials // population)
     for _ in range(generations):
