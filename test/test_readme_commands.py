@@ -73,7 +73,7 @@ COVERED = {
     'python scripts/plot_tuning.py --tuned data/tuning/tuned.json '
     '--sweep data/tuning/sweep.json --out docs/images':
         'test_tune_readme.py::test_plot_command_writes_both_figures',
-    'python scripts/tune.py --fit-thesis --trials 960 --population 16 --seed 0 '
+    'python scripts/tune.py --fit-thesis --trials 2400 --population 16 --seed 0 '
     '--json data/tuning/thesis_fit.json':
         'test_tune_readme.py::test_thesis_fit_file_is_what_its_command_asks',
 }

@@ -54,8 +54,9 @@ def _run(command: list[str], cwd: Path) -> subprocess.CompletedProcess:
 
 
 def test_small_commands_run_as_written(tmp_path):
-    for script in ('scripts/tune.py', 'scripts/sweep.py'):
-        command = _command(script, 'tuned.json')
+    for script, needle in (('scripts/tune.py', '--json tuned.json'),
+                           ('scripts/sweep.py', '--tuned tuned.json')):
+        command = _command(script, needle)
         assert '--scheduler' not in command
         done = _run(command, tmp_path)
         assert done.returncode == 0, done.stderr[-2000:]
