@@ -7,7 +7,7 @@ perturbed robots to the thesis's first two targets) is run
 * in this process (``Cluster(workers=0)``, the baseline),
 * on an embedded ``LocalCluster`` of 1 single-threaded worker process, then of 2;
 
-each cluster first runs one warm-up task per worker (imports, numba's cached kernels). The
+each process first runs every law once (imports, numba's cached kernels: ``warm_up``). The
 per-task overhead is the wall time per no-op task (a task that returns its argument) on the
 1-worker cluster, beside the mean in-process time of one simulation. Printed with the load
 average, since the 2-worker ratio needs two idle cores.
@@ -47,6 +47,12 @@ def identity(value):
     return value
 
 
+def warm_up() -> None:
+    """One short run of every law in the batch: imports and numba's cached kernels loaded."""
+    for law in LAWS:
+        evaluate(EvalTask(law, LawSetting(), (1.0, 0.5)))
+
+
 def timed_map(cluster: Cluster, batch: list) -> tuple[float, list]:
     start = time.perf_counter()
     results = cluster.map(evaluate, batch)
@@ -64,13 +70,13 @@ def main() -> int:
           f'goals {GOALS}); load average before {os.getloadavg()[0]:.2f}')
 
     with Cluster(workers=0) as serial:
-        evaluate(batch[0])  # numba kernels loaded before timing
+        serial.on_every_worker(warm_up)
         serial_time, reference = timed_map(serial, batch)
     rates = {'in-process': len(batch) / serial_time}
     overhead = None
     for workers in (1, 2):
         with Cluster(workers=workers) as cluster:
-            cluster.map(evaluate, batch[:workers])  # warm-up: one task per worker
+            cluster.on_every_worker(warm_up)
             elapsed, results = timed_map(cluster, batch)
             assert results == reference, 'the cluster changed a result'
             rates[f'{workers} worker{"s" if workers > 1 else ""}'] = len(batch) / elapsed

@@ -105,6 +105,14 @@ class Cluster:
             return 1
         return len(self._client.scheduler_info(n_workers=-1)['workers'])
 
+    def on_every_worker(self, function: Callable[[], object]) -> None:
+        """Call ``function()`` once in every worker process (here when there is no cluster):
+        a warm-up, e.g. loading numba's cached kernels before anything is timed."""
+        if self._client is None:
+            function()
+        else:
+            self._client.run(function)
+
     def start_progress(self, total: int, description: str | None = None) -> None:
         """One progress bar over the next ``total`` tasks of every ``map`` (if ``progress``)."""
         self.stop_progress()
