@@ -8,7 +8,7 @@ does):
 - motor constants +-20 %: K_m and tau of eq. 3.28, each wheel on its own;
 - wheel radius +-3 %, left and right independently; wheel separation +-5 %;
 - odometry (encoder) noise: 0 to ``ODOMETRY_NOISE`` m^0.5 (an 8 m run then has up to
-  about 0.02 m of random error per wheel, on top of the radius and separation errors,
+  about 0.03 m of random error per wheel, on top of the radius and separation errors,
   which odometry does not know about either);
 - command latency of one to three control periods (10-30 ms), uniform;
 - a payload adding 0 to 100 % of the wheel's inertia.

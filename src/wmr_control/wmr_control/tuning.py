@@ -40,10 +40,11 @@ import numpy as np
 
 from wmr_control.evaluation import reach_time_lower_bound, run_goal, score
 from wmr_control.gains import THESIS_GAINS, THESIS_TARGETS
-from wmr_control.laws import LAW_NAMES, LAWS, law_spec
+from wmr_control.laws import LAWS, law_spec
 from wmr_control.membership import MembershipFunctions, peaks_from_gaps
 from wmr_control.objective import DEFAULT_WEIGHTS, Weights, terms
 from wmr_control.pid import PidGains
+from wmr_control.rules import HEADING_LIMIT
 from wmr_control.waypoints import FollowerConfig
 from wmr_sim.model_error import ModelError
 from wmr_sim.params import THESIS_ROBOT
@@ -51,7 +52,7 @@ from wmr_sim.params import THESIS_ROBOT
 __all__ = [
     'Target', 'LawSetting', 'ParameterSpace', 'EvalTask', 'evaluate', 'training_targets',
     'held_out_targets', 'tune', 'held_out', 'Mapper', 'serial_map', 'pareto_front',
-    'setting_from_dict',
+    'setting_from_dict', 'run_duration',
 ]
 
 GOAL_TOLERANCE = FollowerConfig().goal_tolerance  # [m]
@@ -59,6 +60,7 @@ GAIN_RANGES = {'kp': (-2.0, 2.5), 'ki': (-4.0, 1.0), 'kd': (-4.0, 0.5)}  # log10
 GAP_RANGE = (-3.0, 3.0)  # ln of a gap relative to the first one
 HEADING_SCALE_RANGE = (math.log(0.05), math.log(2.0))  # ln of the outer heading peak [rad]
 MIDDLE = THESIS_TARGETS[1].name  # the thesis gains the search starts from (30x10y)
+THESIS_HEADING = HEADING_LIMIT  # [rad] the heading universe's half width (+-1 rad)
 
 # Mapper: map(function, items) -> results in the order of items (serial, or a Dask cluster)
 Mapper = Callable[[Callable, Sequence], list]
@@ -209,8 +211,6 @@ class ParameterSpace:
             membership = _heading_partition(distance, heading, speed)
         return LawSetting(gains, membership)
 
-
-THESIS_HEADING = 1.0  # [rad] the heading universe's half width (rules.HEADING_LIMIT)
 
 
 def _heading_partition(distance: Sequence[float], heading: Sequence[float],
@@ -418,5 +418,3 @@ def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
             best_y = points[k][1]
     return front
 
-
-__all__ += ['run_duration', 'LAW_NAMES']
