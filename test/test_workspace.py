@@ -150,7 +150,8 @@ def test_ros2_run_layout(package: str, executable: str) -> None:
 # Python import name -> the rosdep key a package.xml declares for it.
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'numba': 'python3-numba',
                'matplotlib': 'python3-matplotlib', 'zstandard': 'python3-zstandard',
-               'PIL': 'python3-pil'}
+               'PIL': 'python3-pil', 'cma': 'python3-cma-pip',
+               'distributed': 'python3-distributed', 'tqdm': 'python3-tqdm'}
 
 
 def _imported_top_level_names(package: str) -> set[str]:

@@ -16,6 +16,10 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- tuning and sweeps (scripts/tune.py, scripts/sweep.py); pinned in requirements.txt -->
+  <exec_depend>python3-cma-pip</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
