@@ -247,10 +247,11 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'numba': 'pytho
                'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
                'pytest': 'python3-pytest', 'scipy': 'python3-scipy',
                'networkx': 'python3-networkx', 'control': 'python-control-pip',
-               'rosbags': 'python3-rosbags-pip', 'shapely': 'python3-shapely'}
-# imported by tests only, with no rosdep key at all: pip-installed (requirements-test.txt), named
-# in a package.xml comment and in the README's install notes
-PIP_ONLY = {'skfuzzy': 'scikit-fuzzy'}
+               'rosbags': 'python3-rosbags-pip', 'shapely': 'python3-shapely',
+               'tqdm': 'python3-tqdm'}
+# imported with no rosdep key at all: pip-installed (requirements*.txt), named in a package.xml
+# comment and in the README's install notes
+PIP_ONLY = {'skfuzzy': 'scikit-fuzzy', 'cma': 'cma', 'distributed': 'distributed'}
 
 
 def _imported_top_level_names(*directories: Path) -> set[str]:
@@ -286,7 +287,8 @@ def test_package_xml_declares_every_import(package: str) -> None:
     xml = (REPO_ROOT / 'src' / package / 'package.xml').read_text()
     declared = _declared(xml, r'(?:exec_)?depend')
     needed = {ROSDEP_KEYS.get(name, name)
-              for name in _imported_top_level_names(REPO_ROOT / 'src' / package / package)}
+              for name in _imported_top_level_names(REPO_ROOT / 'src' / package / package)
+              if name not in PIP_ONLY}
     assert needed - declared == set(), f'{package}/package.xml lacks {sorted(needed - declared)}'
 
 
@@ -302,8 +304,9 @@ def test_test_bench_and_script_imports_are_declared_or_documented_pip_only() -> 
     imported = _imported_top_level_names(*(REPO_ROOT / d for d in ('test', 'bench', 'scripts')))
     needed = {ROSDEP_KEYS.get(name, name) for name in imported if name not in PIP_ONLY}
     assert needed - declared == set(), f'no package.xml declares {sorted(needed - declared)}'
+    anywhere = imported | _imported_top_level_names(REPO_ROOT / 'src')
     for module, distribution in PIP_ONLY.items():
-        assert module in imported, f'{module} is no longer imported: drop it from PIP_ONLY'
+        assert module in anywhere, f'{module} is no longer imported: drop it from PIP_ONLY'
         assert distribution in xmls and distribution in README, distribution
 
 

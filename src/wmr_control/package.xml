@@ -16,6 +16,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- tuning and sweeps (scripts/tune.py, scripts/sweep.py): the progress bar has a key; cma and
+       distributed (dask) have no rosdep key at all: pip install -r requirements.txt -->
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- the PID tests compare with python-control (a pip key); the fuzzy tests with scikit-fuzzy,
