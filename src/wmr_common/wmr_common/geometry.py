@@ -1,0 +1,45 @@
+"""Planar pose helpers shared by the nodes and the report (no rclpy here).
+
+Headings follow REP-103: counter-clockwise from x about z, in radians. ``MAX_COORDINATE`` is the
+largest position magnitude any wmr node accepts: a finite but huge coordinate (1.7e308) makes
+distances overflow to infinity, so every input that carries a position (goals, waypoints,
+odometry, the robot's initial pose, the mission's start) is checked against it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ['MAX_COORDINATE', 'position_problem', 'quaternion_z_w', 'yaw_from_quaternion',
+           'yaw_of']
+
+MAX_COORDINATE = 1e6  # [m] |x|, |y| beyond this are refused: 1000 km is no wheeled-robot map
+
+
+def yaw_from_quaternion(x: Any, y: Any, z: Any, w: Any) -> Any:
+    """Heading [rad] (rotation about z) of a unit quaternion, in (-pi, pi]; numpy arrays too."""
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def yaw_of(quaternion: Any) -> float:
+    """Heading [rad] of a geometry_msgs/Quaternion (anything with x, y, z, w)."""
+    q = quaternion
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def quaternion_z_w(yaw: float) -> tuple[float, float]:
+    """(z, w) of the unit quaternion of a rotation by ``yaw`` [rad] about z (x = y = 0)."""
+    return math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+
+
+def position_problem(*coordinates: float) -> str | None:
+    """Why a position [m] cannot be used (not finite, or beyond MAX_COORDINATE), else None."""
+    for value in coordinates:
+        if not math.isfinite(value):
+            return f'{value} is not finite'
+        if abs(value) > MAX_COORDINATE:
+            return f'{value:g} m is beyond the {MAX_COORDINATE:g} m limit'
+    return None

@@ -1,0 +1,107 @@
+"""The one entry point of every wmr executable: signals, executor, exit codes (imports rclpy).
+
+``main`` of each node is ``return run_node(NodeClass, name='...')``. :func:`run_node`:
+
+- installs its own SIGINT/SIGTERM handlers (rclpy's are off) that only *ask* the spin loop to
+  stop: rclpy's handlers shut the context down at once, under an executor that may be taking a
+  message, and the take then fails ("Unable to convert call argument '0'", a RuntimeError the
+  controller used to exit 1 with). Here nothing is shut down until the loop has returned, in
+  this order: executor, node, context. The loop notices a signal within 0.1 s;
+- builds the node; a :class:`~wmr_common.errors.StartupError` (bad parameters, an input that
+  cannot be opened), an rclpy ParameterException or one of ``startup_errors`` is logged as
+  ``cannot start: <reason>`` on one line and exits with :data:`EXIT_BAD_START` (2);
+- spins until a signal arrives, or until the node's own ``spin`` returns (e.g. replay, done
+  playing), and returns its exit code: 0, or :data:`EXIT_FAILURE` (1) for a failure the node
+  reports. An unexpected exception propagates (a traceback, exit 1) after the clean-up.
+
+:func:`log_matches` gives a publisher the event callback that logs its match report
+(``wmr_common.matching``).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from wmr_common.errors import StartupError
+from wmr_common.matching import match_report
+
+__all__ = ['EXIT_BAD_START', 'EXIT_FAILURE', 'EXIT_OK', 'Stopping', 'log_matches', 'run_node',
+           'spin_until_stopped']
+
+EXIT_OK = 0
+EXIT_FAILURE = 1  # the node failed while running (e.g. replay: the bag is corrupt mid-way)
+EXIT_BAD_START = 2  # the node could not start with its parameters or inputs
+
+SPIN_PERIOD = 0.1  # [s] longest executor wait, hence the longest delay in noticing a signal
+
+Stopping = Callable[[], bool]  # true once SIGINT or SIGTERM has arrived
+Spin = Callable[[Any, Executor, Stopping], int | None]
+
+
+def spin_until_stopped(node: Node, executor: Executor, stopping: Stopping) -> None:
+    """The default spin: serve callbacks until a signal asks to stop."""
+    while not stopping():
+        executor.spin_once(timeout_sec=SPIN_PERIOD)
+
+
+def _one_line(error: BaseException) -> str:
+    return ' '.join(str(error).split()) or type(error).__name__
+
+
+def run_node(make_node: Callable[[], Node], *, name: str, args: list[str] | None = None,
+             spin: Spin = spin_until_stopped,
+             executor: Callable[[], Executor] = SingleThreadedExecutor,
+             startup_errors: tuple[type[Exception], ...] = ()) -> int:
+    """Run one node until SIGINT/SIGTERM (or until ``spin`` returns); return the exit code.
+
+    Args:
+        make_node: builds the node (after ``rclpy.init``), e.g. the node class.
+        name: the logger name of start-up errors (the node's default name).
+        args: command-line arguments for ``rclpy.init`` (None: ``sys.argv``).
+        spin: ``spin(node, executor, stopping)`` serves the node until ``stopping()`` is true
+            or it is done; returns the exit code (None: 0).
+        executor: the executor class (or factory) to spin with.
+        startup_errors: further exception types that mean "cannot start" (exit 2).
+    """
+    stop = threading.Event()
+    previous = {number: signal.signal(number, lambda *_: stop.set())
+                for number in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = make_node()
+        except (StartupError, ParameterException, *startup_errors) as error:
+            rclpy.logging.get_logger(name).error(f'cannot start: {_one_line(error)}')
+            return EXIT_BAD_START
+        runner = executor()
+        try:
+            runner.add_node(node)
+            code = spin(node, runner, stop.is_set)
+        finally:
+            runner.shutdown()
+            node.destroy_node()
+        return EXIT_OK if code is None else int(code)
+    finally:
+        rclpy.try_shutdown()
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def log_matches(node: Node, topic: str) -> PublisherEventCallbacks:
+    """Event callbacks for ``node``'s ``topic`` publisher that log its match report."""
+    logger = node.get_logger()
+
+    def matched(status: Any) -> None:
+        logger.info(match_report(topic, status.current_count))
+
+    return PublisherEventCallbacks(matched=matched)
