@@ -1,7 +1,8 @@
 """wmr_sim.robot_node: wheel states in, /odom and /clock out, fed in-process (no other process).
 
-Expected poses come from the closed form of an arc (eq. 3.3-3.5, 3.9) written out here, not
-from the kinematics module the node uses.
+The odometry and pacing cores are tested in test_robot_timing.py; here the messages. Expected
+poses come from the closed form of an arc (eq. 3.3-3.5, 3.9) written out here, not from the
+kinematics module the node uses.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from wmr_sim.robot_node import RobotNode
+
+pytestmark = pytest.mark.unit
 
 TICK = 10_000_000  # [ns] clock_period default
 SEPARATION, RADIUS = 0.5, 0.1  # [m] the defaults (config/thesis_robot.yaml)
@@ -104,13 +107,9 @@ def test_a_restarted_motor_is_resynchronised_without_motion(robot) -> None:
     report(robot, TICK, (0.05, 5.0), (0.05, 5.0))
     robot.advance_pose(TICK)
     moved = robot.pose
-    # the right motor restarted far from its old angle: that is no wheel travel
-    report(robot, 2 * TICK, (0.10, 5.0), (-30.0, 5.0))
+    report(robot, 2 * TICK, (0.10, 5.0), (-30.0, 5.0))  # the right motor restarted
     robot.advance_pose(2 * TICK)
     assert robot.pose == pytest.approx(arc(moved, 0.005, 0.0), abs=1e-12)
-    report(robot, 3 * TICK, (0.15, 5.0), (-29.95, 5.0))  # from the new angle on, it counts
-    robot.advance_pose(3 * TICK)
-    assert robot.pose == pytest.approx(arc(arc(moved, 0.005, 0.0), 0.005, 0.005), abs=1e-12)
 
 
 def test_odom_is_published_at_publish_rate(robot) -> None:

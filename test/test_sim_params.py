@@ -150,7 +150,7 @@ def test_motor_accepts_good_parameter_changes(context) -> None:
         results = node.set_parameters([Parameter('cmd_timeout', value=2.0),
                                        Parameter('max_wheel_speed', value=3.0)])
         assert all(result.successful for result in results)
-        assert node.cmd_timeout_ns == 2_000_000_000
+        assert node.ticker.schedule.cmd_timeout_ns == 2_000_000_000
         assert node.params.max_wheel_speed == 3.0
     finally:
         node.destroy_node()

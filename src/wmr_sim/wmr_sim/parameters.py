@@ -1,0 +1,168 @@
+"""The parameters of the wmr_sim nodes as data: motor, robot, record, replay (no rclpy here).
+
+One :class:`~wmr_common.parameters.ParameterTable` per executable; the nodes declare from them
+(``wmr_common.ros_parameters.ParameterBinder``), ``scripts/mission.py`` checks its arguments
+against them and ``scripts/parameter_tables.py`` writes the README tables from them. The
+robot's physical parameters are declared once, in :data:`ROBOT_SPECS`, with their defaults from
+``wmr_sim.params.THESIS_ROBOT``; read-only where a change at run time would make the simulation
+inconsistent.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from typing import Any
+
+from wmr_common.geometry import MAX_COORDINATE
+from wmr_common.parameters import ParameterSpec, ParameterTable
+from wmr_sim.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
+from wmr_sim.params import CLOCK_PERIOD, MOTOR_MODELS, PHYSICS_STEP, THESIS_ROBOT, RobotParams
+
+__all__ = ['MOTOR_PARAMETERS', 'RECORD_PARAMETERS', 'REPLAY_PARAMETERS', 'ROBOT_PARAMETERS',
+           'ROBOT_SPECS']
+
+
+def _robot(name: str, description: str, unit: str, low: float, high: float,
+           read_only: bool = True) -> ParameterSpec:
+    return ParameterSpec(name, getattr(THESIS_ROBOT, name), description, unit, low, high,
+                         read_only=read_only)
+
+
+# The robot's geometry, driver and motor (wmr_sim.params.RobotParams), shared by motor and robot.
+ROBOT_SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in (
+    _robot('wheel_separation', 'distance between the two wheels, L of eq. 3.3 (not in the '
+           'thesis; calibrated by wmr_control)', 'm', 1e-3, 100.0),
+    _robot('wheel_radius', 'nominal wheel radius (not in the thesis; calibrated by '
+           'wmr_control)', 'm', 1e-4, 10.0),
+    _robot('max_wheel_speed', "wheel rim speed limit of the driver (fig. 3.14); the robot "
+           'takes a wheel rolling more than twice this in one tick as a restarted motor',
+           'm/s', 1e-3, 1e3, read_only=False),
+    _robot('max_voltage', 'armature voltage limit of the driver (.inf: no limit)', 'V', 1e-3,
+           math.inf, read_only=False),
+    ParameterSpec('motor_model', THESIS_ROBOT.motor_model,
+                  'first_order: eq. 3.28 (motor_gain, motor_time_constant); second_order: '
+                  'eq. 3.25 (armature_* and rotor parameters)', choices=MOTOR_MODELS,
+                  read_only=True),
+    _robot('motor_gain', 'K_m of eq. 3.28', 'rad/s per V', 1e-9, 1e9),
+    _robot('motor_time_constant', 'tau of eq. 3.28', 's', 1e-7, 1e3),
+    _robot('armature_resistance', 'R_a of eq. 3.25 (thesis line 459)', 'ohm', 1e-9, 1e9),
+    _robot('armature_inductance', 'L_a of eq. 3.25 (thesis line 459)', 'H', 1e-12, 1e6),
+    _robot('rotor_inertia', 'J of eq. 3.25 (thesis line 459)', 'kg m^2', 1e-12, 1e6),
+    _robot('viscous_friction', 'c of eq. 3.25 (thesis line 459)', 'N m s/rad', 1e-12, 1e6),
+    _robot('torque_constant', 'K_ma of eq. 3.25 (thesis line 459)', 'N m/A', 1e-9, 1e6),
+    _robot('back_emf_constant', 'K_b of eq. 3.25 (thesis line 459)', 'V s/rad', 1e-9, 1e6),
+    ParameterSpec('physics_step', PHYSICS_STEP, 'integration step of the motor; clock_period '
+                  'must be a multiple', 's', 1e-6, 1.0, read_only=True),
+    ParameterSpec('clock_period', CLOCK_PERIOD, 'sim-time tick of the graph: /clock advances '
+                  'by this much', 's', 1e-4, 10.0, read_only=True),
+)}
+
+
+def _robot_params(values: Mapping[str, Any]) -> RobotParams:
+    """The robot parameters of a node's values (ValueError with the field name if invalid)."""
+    return RobotParams.from_mapping(values)
+
+
+def _check_motor(values: Mapping[str, Any]) -> None:
+    _robot_params(values)
+    step, tick = round(values['physics_step'] * 1e9), round(values['clock_period'] * 1e9)
+    if tick % step:
+        raise ValueError(f"clock_period ({values['clock_period']} s) must be a multiple of "
+                         f"physics_step ({values['physics_step']} s)")
+
+
+MOTOR_PARAMETERS = ParameterTable('motor', (
+    ParameterSpec('side', '', "which wheel: 'left' or 'right'; empty: from the node name "
+                  '(motor_left, motor_right)', read_only=True),
+    ParameterSpec('cmd_timeout', 0.5, 'the setpoint becomes zero when the command in force is '
+                  'older than this', 's (sim)', 1e-3, 1e6),
+    ParameterSpec('command_wait', 2.0, 'how long to wait for a controller answer the motor '
+                  'expects before integrating a tick without it; 0: no lock-step',
+                  's (wall)', 0.0, 60.0),
+    *(ROBOT_SPECS[name] for name in (
+        'wheel_radius', 'max_wheel_speed', 'max_voltage', 'motor_model', 'motor_gain',
+        'motor_time_constant', 'armature_resistance', 'armature_inductance', 'rotor_inertia',
+        'viscous_friction', 'torque_constant', 'back_emf_constant', 'physics_step',
+        'clock_period')),
+), validate=_check_motor)
+
+ROBOT_PARAMETERS = ParameterTable('robot', (
+    *(ROBOT_SPECS[name] for name in (
+        'wheel_separation', 'wheel_radius', 'max_wheel_speed', 'clock_period')),
+    ParameterSpec('real_time_factor', 1.0, 'sim time per wall time: 1 is real time, > 1 '
+                  'faster; 0 runs as fast as the graph can (lock-step keeps the result the '
+                  'same)', '', 0.0, 1e4),
+    ParameterSpec('publish_rate', 50.0, '/odom and /wheel_speeds rate, at most one per tick',
+                  'Hz (sim)', 1e-3, 1e6),
+    ParameterSpec('x', 0.0, 'initial x of base_link in odom (= map)', 'm', -MAX_COORDINATE,
+                  MAX_COORDINATE, read_only=True),
+    ParameterSpec('y', 0.0, 'initial y of base_link in odom (= map)', 'm', -MAX_COORDINATE,
+                  MAX_COORDINATE, read_only=True),
+    ParameterSpec('theta', 0.0, 'initial heading, counter-clockwise from x', 'rad', -1e3, 1e3,
+                  read_only=True),
+    ParameterSpec('paused', False, 'hold sim time (start paused, unpause once every node is '
+                  'matched)'),
+    ParameterSpec('motor_wait', 5.0, 'wall time to wait for both motors before warning (sim '
+                  'time is held)', 's (wall)', 0.01, 3600.0),
+), validate=_robot_params)
+
+
+def _is_topic_name(name: str) -> bool:
+    return bool(name) and (name.startswith('/') or re.match(r'^[A-Za-z_~]', name) is not None)
+
+
+def _check_record(values: Mapping[str, Any]) -> None:
+    try:
+        re.compile(values['exclude'])
+    except re.error as error:
+        raise ValueError(f"exclude {values['exclude']!r} is not a valid regular expression: "
+                         f'{error}') from None
+    for topic in values['topics']:
+        if not _is_topic_name(topic):
+            raise ValueError(f'topics entry {topic!r} is not a topic name')
+
+
+RECORD_PARAMETERS = ParameterTable('record', (
+    ParameterSpec('output', '', 'bag directory to create; like rosbag2, it must not exist; '
+                  'empty: runs/<timestamp>/bag', read_only=True),
+    ParameterSpec('topics', (), 'topics to record; empty: every topic of the graph'),
+    ParameterSpec('exclude', '', 'regular expression (search); matching topics are not '
+                  'recorded'),
+    ParameterSpec('include_hidden', False, 'also record hidden topics (a name token starting '
+                  'with _)'),
+    ParameterSpec('compression', 'zstd', 'chunk compression', choices=tuple(COMPRESSIONS),
+                  read_only=True),
+    ParameterSpec('chunk_size', DEFAULT_CHUNK_SIZE, 'uncompressed chunk size; a SIGKILL loses '
+                  'at most the last chunk', 'bytes', 1024, 64 * 1024 * 1024, read_only=True),
+    ParameterSpec('queue_depth', 10000, 'history depth of each subscription (keep_last); large '
+                  'so bursts are not dropped', 'messages', 1, 100000, read_only=True),
+    ParameterSpec('discovery_period', 0.1, 'how often the graph is searched for new topics',
+                  's', 0.01, 10.0, read_only=True),
+), validate=_check_record)
+
+
+def _check_replay(values: Mapping[str, Any]) -> None:
+    if not values['bag']:
+        raise ValueError('bag must name a bag directory or a .mcap file')
+
+
+REPLAY_PARAMETERS = ParameterTable('replay', (
+    ParameterSpec('bag', '', 'bag directory or .mcap file to play (required)', read_only=True),
+    ParameterSpec('rate', 1.0, 'playback speed: the recorded timing divided by rate', '',
+                  0.01, 100.0, read_only=True),
+    ParameterSpec('loop', False, 'start again at the end', read_only=True),
+    ParameterSpec('topics', (), 'topics to play; empty: all', read_only=True),
+    ParameterSpec('start_offset', 0.0, "skip this much of the bag's beginning; latched topics' "
+                  'last message before it is played first; past the end: an error', 's', 0.0,
+                  1e6, read_only=True),
+    ParameterSpec('publish_clock', True, 'publish /clock from the log time when the bag has '
+                  'none', read_only=True),
+    ParameterSpec('wait_for_subscribers', False, 'before playing, wait until every topic has a '
+                  'subscriber (or wait_timeout)', read_only=True),
+    ParameterSpec('wait_timeout', 10.0, 'longest wait for subscribers', 's', 0.0, 600.0,
+                  read_only=True),
+    ParameterSpec('delay', 0.0, 'pause before playing (after any wait for subscribers)', 's',
+                  0.0, 600.0, read_only=True),
+), validate=_check_replay)
