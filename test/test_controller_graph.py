@@ -209,7 +209,7 @@ def test_controller_drives_the_graph_like_the_batch_simulator(graph, ros_probe) 
     # 3. an invalid law is rejected with the valid names; the node keeps running on f5mpid
     ok, reason = probe.set_parameter('law', 'f9m')
     assert not ok
-    assert 'unknown law' in reason and 'f3mpi' in reason and 'f7mpid' in reason
+    assert "law 'f9m' is not one of" in reason and 'f3mpi' in reason and 'f7mpid' in reason
     assert probe.get_parameter('law') == 'f5mpid'
     ok, reason = probe.set_parameter('goal_tolerance', -1.0)
     assert not ok and 'goal_tolerance' in reason
@@ -234,8 +234,9 @@ def test_controller_drives_the_graph_like_the_batch_simulator(graph, ros_probe) 
     foreign.header.frame_id = 'base_link'
     foreign.pose.position.x = 1.0
     probe.goal_pub.publish(foreign)
-    warnings = ('ignoring non-finite goal', 'non-finite pose',
-                'ignoring waypoints with non-finite points at [1]',
+    warnings = ('ignoring goal (nan, 3.0): nan is not finite',
+                'ignoring odometry with an unusable pose: inf is not finite',
+                'ignoring waypoints with unusable points at [1] (nan is not finite)',
                 "ignoring goal in frame 'base_link'")
     probe.probe.wait_for(lambda: all(w in controller.output() for w in warnings), TIMEOUT,
                          'the controller warning about every bad input')
@@ -249,7 +250,7 @@ def test_controller_drives_the_graph_like_the_batch_simulator(graph, ros_probe) 
 
 
 @pytest.mark.parametrize('parameters,reason', [
-    ({'law': 'f9m'}, "unknown law 'f9m'; valid laws are: p, pi, pid"),
+    ({'law': 'f9m'}, "law 'f9m' is not one of: p, pi, pid"),
     ({'goal_slowdown_heading': 1.6}, 'goal_stop_heading (1.5 rad) must exceed'),
 ], ids=['unknown-law', 'inconsistent-governor'])
 def test_bad_start_up_parameters_end_with_one_line_error(graph, ros_probe, parameters,

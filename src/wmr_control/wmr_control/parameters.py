@@ -1,0 +1,100 @@
+"""The controller node's parameters as data, and the core objects built from them (no rclpy).
+
+:data:`CONTROLLER_PARAMETERS` is the one table the node declares from (``ParameterBinder``), the
+docs are generated from (``scripts/parameter_tables.py``) and scripts check against. The
+defaults are the cores' own (``FollowerConfig()``, ``PidGains``), so a node, the batch
+simulator and the scripts start from the same tuning; :func:`follower_config` and
+:func:`pid_gains` turn a complete set of values into those cores' configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from wmr_common.parameters import ParameterSpec, ParameterTable
+from wmr_control.laws import LAW_NAMES
+from wmr_control.pid import PidGains
+from wmr_control.waypoints import FollowerConfig
+
+__all__ = ['CONTROLLER_PARAMETERS', 'follower_config', 'pid_gains']
+
+_FOLLOWER = FollowerConfig()  # the core's defaults are the node's defaults
+_ANGLE = (1e-3, math.pi)  # [rad] range of the governor thresholds
+
+
+def follower_config(values: Mapping[str, Any]) -> FollowerConfig:
+    """The follower tuning of a complete set of values (ValueError if inconsistent)."""
+    return FollowerConfig(
+        goal_tolerance=values['goal_tolerance'], switching_radius=values['switching_radius'],
+        lookahead=values['lookahead'],
+        corner_slowdown_heading=values['corner_slowdown_heading'],
+        corner_stop_heading=values['corner_stop_heading'],
+        goal_slowdown_heading=values['goal_slowdown_heading'],
+        goal_stop_heading=values['goal_stop_heading'],
+        max_wheel_speed=values['max_wheel_speed'],
+        heading_universe=values['fuzzy.heading_universe'],
+        distance_universe=values['fuzzy.distance_universe'],
+        min_distance_universe=values['fuzzy.min_distance_universe'])
+
+
+def pid_gains(values: Mapping[str, Any]) -> PidGains | None:
+    """The PID gains of a set of values; None: the thesis's gains (``pid.use_thesis_gains``)."""
+    if values['pid.use_thesis_gains']:
+        return None
+    return PidGains(kp=values['pid.kp'], ki=values['pid.ki'], kd=values['pid.kd'],
+                    derivative_filter=values['pid.derivative_filter'])
+
+
+def _check(values: Mapping[str, Any]) -> None:
+    follower_config(values)
+    pid_gains(values)
+
+
+CONTROLLER_PARAMETERS = ParameterTable('controller', (
+    ParameterSpec('law', 'f3mpi', 'control law', choices=LAW_NAMES),
+    ParameterSpec('control_rate', 100.0, 'control steps per second of sim time', 'Hz (sim)',
+                  1.0, 1000.0),
+    ParameterSpec('odom_timeout', 0.5, 'odometry older than this stops the wheel commands',
+                  's (sim)', 0.01, 60.0),
+    ParameterSpec('goal_tolerance', _FOLLOWER.goal_tolerance,
+                  'the last waypoint is reached inside this radius', 'm', 1e-3, 10.0),
+    ParameterSpec('switching_radius', _FOLLOWER.switching_radius,
+                  'an intermediate waypoint is done inside this radius (or once passed)', 'm',
+                  1e-3, 10.0),
+    ParameterSpec('lookahead', _FOLLOWER.lookahead,
+                  'path following: the heading error points at a carrot this far ahead on the '
+                  'current segment', 'm', 1e-3, 100.0),
+    ParameterSpec('corner_slowdown_heading', _FOLLOWER.corner_slowdown_heading,
+                  'path following: full forward speed up to this heading error', 'rad',
+                  *_ANGLE),
+    ParameterSpec('corner_stop_heading', _FOLLOWER.corner_stop_heading,
+                  'path following: turn in place beyond this heading error', 'rad', *_ANGLE),
+    ParameterSpec('goal_slowdown_heading', _FOLLOWER.goal_slowdown_heading,
+                  'go to goal: the law alone up to this heading error', 'rad', *_ANGLE),
+    ParameterSpec('goal_stop_heading', _FOLLOWER.goal_stop_heading,
+                  'go to goal: turn in place beyond this heading error', 'rad', *_ANGLE),
+    ParameterSpec('max_wheel_speed', _FOLLOWER.max_wheel_speed,
+                  'wheel speed limit and top of the fuzzy output universe (fig. 3.14)', 'm/s',
+                  1e-3, 100.0),
+    ParameterSpec('fuzzy.heading_universe', _FOLLOWER.heading_universe,
+                  'the fuzzy heading error universe is +-this (thesis: 1)', 'rad', *_ANGLE),
+    ParameterSpec('fuzzy.distance_universe', _FOLLOWER.distance_universe,
+                  "fuzzy distance universe top; 0 = each leg's initial distance to its "
+                  'waypoint (thesis: the initial distance to the goal)', 'm', 0.0, 1e4),
+    ParameterSpec('fuzzy.min_distance_universe', _FOLLOWER.min_distance_universe,
+                  'floor of the automatic distance universe', 'm', 1e-3, 1e4),
+    ParameterSpec('pid.use_thesis_gains', True,
+                  'true: the gains of tables 4.1-4.5 for the thesis target nearest in '
+                  'distance; false: pid.kp, pid.ki, pid.kd'),
+    ParameterSpec('pid.kp', 1.0, 'proportional gain (with pid.use_thesis_gains false)', '1/s',
+                  0.0, 1e4),
+    ParameterSpec('pid.ki', 0.0, 'integral gain (with pid.use_thesis_gains false)', '1/s^2',
+                  0.0, 1e4),
+    ParameterSpec('pid.kd', 0.0, 'derivative gain (with pid.use_thesis_gains false)', '', 0.0,
+                  1e4),
+    ParameterSpec('pid.derivative_filter', PidGains(kp=0.0).derivative_filter,
+                  'time constant of the derivative low-pass (with pid.use_thesis_gains false; '
+                  'the thesis gains keep this default)', 's', 0.0, 10.0),
+), validate=_check)
