@@ -221,13 +221,13 @@ def test_selection_late_topics_sigterm_and_fixed_parameters(graph, ros_probe, tm
     wait_for_output(ros_probe, recorder, 'recording to')
     publisher = start_publisher(graph, '--count', '50', '--rate', '100', '--late', '40',
                                 '--no-wait', '/odom')
-    # parameters that shape the file cannot change while recording; the reason says so
+    # parameters that shape the file are read-only: they cannot change while recording
     client = AsyncParameterClient(ros_probe.node, 'record')
     assert client.wait_for_services(timeout_sec=30.0)
     future = client.set_parameters([Parameter('compression', value='none')])
     ros_probe.wait_for(future.done, 30.0, 'set_parameters response')
     (outcome,) = future.result().results
-    assert not outcome.successful and 'cannot change while recording' in outcome.reason
+    assert not outcome.successful and 'read-only' in outcome.reason
     published = published_counts(ros_probe, publisher)
     recorder.send_signal(15)  # SIGTERM
     ros_probe.wait_for(lambda: not recorder.alive(), 30.0, 'recorder to exit on SIGTERM')
@@ -301,6 +301,6 @@ def test_bad_parameters_stop_the_recorder_with_a_clear_message(graph, ros_probe,
         parameters = {'output': str(tmp_path)}
     recorder = graph.start('wmr_sim', 'record', parameters=parameters)
     ros_probe.wait_for(lambda: not recorder.alive(), 60.0, 'recorder to exit')
-    assert recorder.returncode == 1
-    assert 'cannot start recording' in recorder.output() and message in recorder.output()
+    assert recorder.returncode == 2
+    assert 'cannot start: ' in recorder.output() and message in recorder.output()
     assert 'Traceback' not in recorder.output()

@@ -177,8 +177,8 @@ def test_bad_bags_stop_replay_with_a_clear_message(graph, ros_probe, tmp_path, m
                                                    message):
     replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(make_input(tmp_path))})
     ros_probe.wait_for(lambda: not replay.alive(), 60.0, 'replay to exit')
-    assert replay.returncode == 1
-    assert 'cannot replay' in replay.output() and message in replay.output()
+    assert replay.returncode == 2
+    assert 'cannot start: ' in replay.output() and message in replay.output()
     assert 'Traceback' not in replay.output()
 
 
@@ -186,7 +186,7 @@ def test_selecting_no_recorded_topic_is_an_error(graph, ros_probe, synthetic_bag
     replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(synthetic_bag),
                                                           'topics': ['/nothing']})
     ros_probe.wait_for(lambda: not replay.alive(), 60.0, 'replay to exit')
-    assert replay.returncode == 1
+    assert replay.returncode == 2
     assert "topic '/nothing' is not in" in replay.output()
     assert 'nothing to play' in replay.output() and 'Traceback' not in replay.output()
 
@@ -196,7 +196,7 @@ def test_a_start_offset_beyond_the_end_is_an_error(graph, ros_probe, synthetic_b
     replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(synthetic_bag),
                                                           'start_offset': 2.5, 'loop': True})
     ros_probe.wait_for(lambda: not replay.alive(), 60.0, 'replay to exit')
-    assert replay.returncode == 1
+    assert replay.returncode == 2
     assert 'start_offset 2.5 s is beyond the end of' in replay.output()
     assert 'its messages span 1.980 s' in replay.output()
     assert 'Traceback' not in replay.output()

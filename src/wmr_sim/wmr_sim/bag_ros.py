@@ -1,22 +1,15 @@
 """Glue between the rclpy-free bag core and rclpy, shared by the record and replay nodes.
 
 Converts :class:`wmr_sim.bag.QosProfile` to and from ``rclpy.qos.QoSProfile`` and
-``TopicEndpointInfo``, imports message classes by type name (rosidl_runtime_py is not available),
-and holds the parameter-validation helpers both nodes use.
+``TopicEndpointInfo`` and imports message classes by type name (rosidl_runtime_py is not
+available). The nodes' parameters are in ``wmr_sim.parameters``.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Sequence
 from typing import Any
 
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
 from rclpy.duration import Duration
 from rclpy.qos import (
     DurabilityPolicy,
@@ -35,10 +28,6 @@ __all__ = [
     'qos_from_rclpy',
     'qos_from_endpoint',
     'qos_to_rclpy',
-    'describe',
-    'float_range',
-    'integer_range',
-    'result',
 ]
 
 
@@ -109,31 +98,3 @@ def qos_to_rclpy(profile: QosProfile) -> QoSProfile:
         liveliness_lease_duration=Duration(nanoseconds=profile.liveliness_lease_duration),
         avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
     )
-
-
-# --- parameter helpers ------------------------------------------------------------------------
-
-def float_range(low: float, high: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
-
-
-def integer_range(low: int, high: int) -> list[IntegerRange]:
-    return [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
-
-
-def describe(description: str, *, read_only: bool = False,
-             floating_point_range: Sequence[FloatingPointRange] = (),
-             integer_range: Sequence[IntegerRange] = (),
-             additional_constraints: str = '') -> ParameterDescriptor:
-    """A ParameterDescriptor with a description, an optional range and constraints text."""
-    return ParameterDescriptor(
-        description=description, read_only=read_only,
-        floating_point_range=list(floating_point_range),
-        integer_range=list(integer_range),
-        additional_constraints=additional_constraints)
-
-
-def result(reason: str | None) -> SetParametersResult:
-    """``SetParametersResult`` rejecting with ``reason``, or accepting when it is None."""
-    return SetParametersResult(successful=reason is None, reason=reason or '')
-

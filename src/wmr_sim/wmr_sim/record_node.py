@@ -18,7 +18,6 @@ metadata.yaml).
 from __future__ import annotations
 
 import re
-import signal
 import sys
 import threading
 import time
@@ -26,30 +25,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
-from .bag import BagError, BagWriter, adapt_request_to_offers
-from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from .bag_ros import (
-    describe,
-    float_range,
-    import_message_type,
-    integer_range,
-    qos_from_endpoint,
-    qos_to_rclpy,
-    result,
-)
+from wmr_common.ros_node import EXIT_FAILURE, Stopping, run_node, spin_until_stopped
+from wmr_common.ros_parameters import ParameterBinder
 
-# Parameters that shape the bag file: fixed once recording started.
-_FIXED_PARAMETERS = ('output', 'compression', 'chunk_size', 'queue_depth', 'discovery_period')
+from .bag import BagError, BagWriter, adapt_request_to_offers
+from .bag_ros import import_message_type, qos_from_endpoint, qos_to_rclpy
+from .parameters import RECORD_PARAMETERS
 
 
 def default_output(now: float | None = None) -> str:
@@ -77,28 +64,6 @@ class TopicSelection:
         if self.topics:
             return name in self.topics
         return self.include_hidden or not is_hidden_topic(name)
-
-
-def _validate(name: str, value: Any) -> str | None:
-    """Why ``value`` is not acceptable for parameter ``name`` (None when it is)."""
-    if name == 'exclude':
-        try:
-            re.compile(value)
-        except re.error as error:
-            return f"exclude '{value}' is not a valid regular expression: {error}"
-    elif name == 'topics':
-        for topic in value or ():
-            if not topic or not topic.startswith('/') and not re.match(r'^[A-Za-z_~]', topic):
-                return f"topics entry '{topic}' is not a topic name"
-    elif name == 'compression':
-        if value not in COMPRESSIONS:
-            return f"compression '{value}' is not one of {sorted(COMPRESSIONS)}"
-    elif name == 'discovery_period':
-        # rclpy enforces the integer ranges exactly, but lets floats within a relative 1e-6 of
-        # a bound pass its descriptor check
-        if not 0.01 <= value <= 10.0:
-            return f'discovery_period {value} s is outside [0.01, 10] s'
-    return None
 
 
 class _RecordingThread(threading.Thread):
@@ -189,75 +154,41 @@ class RecordNode(Node):
 
     def __init__(self) -> None:
         super().__init__('record')
-        self._started = False
         self._selection_changed = False
-        self.add_on_set_parameters_callback(self.parameters_callback)
-        self._declare_parameters()
-        output = self.get_parameter('output').value or default_output()
+        self.parameters = ParameterBinder(self, RECORD_PARAMETERS, self.parameters_changed)
+        values = self.parameters.values
+        output = values['output'] or default_output()
         self.selection = self._selection()
-        self.queue_depth = int(self.get_parameter('queue_depth').value)
-        writer = BagWriter(output,
-                           compression=self.get_parameter('compression').value,
-                           chunk_size=int(self.get_parameter('chunk_size').value))
+        self.queue_depth = values['queue_depth']
+        writer = BagWriter(output, compression=values['compression'],
+                           chunk_size=values['chunk_size'])
         self.bag_directory = writer.directory
         self.recording = _RecordingThread(self, writer)
         self.recording.start()
         self._skipped: set[str] = set()
         self._closed = False
         self._use_sim_time = bool(self.get_parameter('use_sim_time').value)
-        self._started = True
-        period = float(self.get_parameter('discovery_period').value)
         # Discovery runs on the steady clock and starts at once, also with use_sim_time: rosbag2
         # waits for /clock first, but the simulator holds sim time until every subscription of
         # the graph is matched, the recorder's included.
         self.discovery_timer = self.create_timer(
-            period, self.discovery_callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            values['discovery_period'], self.discovery_callback,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording to {writer.path}')
         self.discovery_callback()
 
     # --- parameters -----------------------------------------------------------------------------
 
-    def _declare_parameters(self) -> None:
-        self.declare_parameter('output', '', describe(
-            'bag directory to create (must not exist); empty: runs/<timestamp>/bag'))
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, describe(
-            'topics to record; empty or unset: every topic of the graph'))
-        self.declare_parameter('exclude', '', describe(
-            'regular expression (re.search); matching topics are not recorded'))
-        self.declare_parameter('include_hidden', False, describe(
-            'also record hidden topics (a name token starting with _) when topics is empty'))
-        self.declare_parameter('compression', 'zstd', describe(
-            'chunk compression', additional_constraints='zstd or none'))
-        self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, describe(
-            '[bytes] uncompressed size at which a chunk is written; a SIGKILL loses at most '
-            'the last chunk', integer_range=integer_range(1024, 64 * 1024 * 1024)))
-        self.declare_parameter('queue_depth', 10000, describe(
-            'history depth of each subscription (keep_last); large so bursts are not dropped',
-            integer_range=integer_range(1, 100000)))
-        self.declare_parameter('discovery_period', 0.1, describe(
-            '[s] how often the graph is searched for new topics',
-            floating_point_range=float_range(0.01, 10.0)))
-
-    def parameters_callback(self, parameters: list[Parameter]) -> Any:
-        for parameter in parameters:
-            if self._started and parameter.name in _FIXED_PARAMETERS:
-                return result(f'{parameter.name} cannot change while recording; '
-                              'restart the recorder')
-            reason = _validate(parameter.name, parameter.value)
-            if reason is not None:
-                return result(reason)
-        if self._started:
-            names = {p.name for p in parameters}
-            if names & {'topics', 'exclude', 'include_hidden'}:
-                self._skipped.clear()
-                self._selection_changed = True
-        return result(None)
+    def parameters_changed(self, changes: dict[str, Any]) -> None:
+        # the selection applies from the next discovery (the rest is read-only)
+        if changes.keys() & {'topics', 'exclude', 'include_hidden'}:
+            self._skipped.clear()
+            self._selection_changed = True
 
     def _selection(self) -> TopicSelection:
-        topics = self.get_parameter_or('topics', Parameter('topics', value=[])).value or ()
-        names = tuple(t if t.startswith('/') else '/' + t for t in topics)
-        return TopicSelection(names, self.get_parameter('exclude').value,
-                              bool(self.get_parameter('include_hidden').value))
+        values = self.parameters.values
+        names = tuple(t if t.startswith('/') else '/' + t for t in values['topics'])
+        return TopicSelection(names, values['exclude'], values['include_hidden'])
 
     # --- discovery and subscriptions ------------------------------------------------------------
 
@@ -321,49 +252,43 @@ class RecordNode(Node):
 
     # --- closing --------------------------------------------------------------------------------
 
-    def close_bag(self) -> None:
-        """Stop subscribing and close the bag (summary, indexes, metadata.yaml)."""
+    def close_bag(self) -> bool:
+        """Stop subscribing and close the bag (summary, indexes, metadata.yaml).
+
+        Returns False when the bag is incomplete (writing or closing it failed).
+        """
         if self._closed:
-            return
+            return self.recording.failed is None
         self._closed = True
         metadata = self.recording.finish()
         if self.recording.failed:
             self.get_logger().error(f'bag {self.bag_directory} is incomplete: '
                                     f'{self.recording.failed}')
-        if metadata is None:
-            return
-        self.get_logger().info(
-            f'bag closed: {metadata.message_count} messages on '
-            f'{len(metadata.topics_with_message_count)} topics in {self.bag_directory}')
+        if metadata is not None:
+            self.get_logger().info(
+                f'bag closed: {metadata.message_count} messages on '
+                f'{len(metadata.topics_with_message_count)} topics in {self.bag_directory}')
+        return self.recording.failed is None
+
+    def run(self, executor: Executor, stopping: Stopping) -> int | None:
+        """Record until SIGINT/SIGTERM, then take what was delivered and close the bag.
+
+        rclpy's own signal handlers would shut the context down at once, before the recorder
+        could take what the middleware has delivered; run_node's only make ``stopping()``
+        true, and the context is still up here. Exit code 1 when the bag is incomplete.
+        """
+        spin_until_stopped(self, executor, stopping)
+        return None if self.close_bag() else EXIT_FAILURE
+
+    def destroy_node(self) -> None:
+        self.close_bag()
+        super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
-    # rclpy's own SIGINT/SIGTERM handlers shut the context down at once, before the recorder can
-    # take what the middleware has delivered; ours only ask the loop to stop, then close_bag
-    # takes the rest and closes the bag.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signal_number in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signal_number, lambda *_: stop.set())
-    try:
-        node = RecordNode()
-    except (BagError, InvalidParameterValueException, InvalidParameterTypeException) as error:
-        rclpy.logging.get_logger('record').error(f'cannot start recording: {error}')
-        rclpy.try_shutdown()
-        sys.exit(1)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.close_bag()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: list[str] | None = None) -> int:
+    return run_node(RecordNode, name='record', args=args, spin=RecordNode.run,
+                    startup_errors=(BagError,))
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

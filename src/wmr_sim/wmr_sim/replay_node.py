@@ -26,18 +26,20 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
-import rclpy
-from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from wmr_common.errors import StartupError
+from wmr_common.ros_node import EXIT_FAILURE, Stopping, run_node
+from wmr_common.ros_parameters import ParameterBinder
+from wmr_common.stamps import to_time
+
 from .bag import BagError, BagMessage, BagReader, adapt_offer_to_recorded_offers
-from .bag_ros import describe, float_range, import_message_type, qos_to_rclpy, result
+from .bag_ros import import_message_type, qos_to_rclpy
+from .parameters import REPLAY_PARAMETERS
 
 CLOCK_TOPIC = '/clock'
 VOLATILE_DEPTH = 1000  # history of volatile publishers: slow subscribers must not drop messages
@@ -58,21 +60,6 @@ class PlaybackSettings:
     wait_for_subscribers: bool = False
     wait_timeout: float = 10.0  # [s]
     delay: float = 0.0  # [s] before playing (after the wait for subscribers)
-
-
-def _validate(name: str, value: Any) -> str | None:
-    if name == 'bag' and not value:
-        return 'bag must name a bag directory or a .mcap file'
-    # rclpy's descriptor check lets values within a relative 1e-6 of a nonzero bound pass
-    if name == 'rate' and not 0.01 <= value <= 100.0:
-        return f'rate {value} is outside [0.01, 100]'
-    if name == 'start_offset' and not 0.0 <= value <= 1e6:
-        return f'start_offset {value} s is outside [0, 1e6] s'
-    if name == 'wait_timeout' and not 0.0 <= value <= 600.0:
-        return f'wait_timeout {value} s is outside [0, 600] s'
-    if name == 'delay' and not 0.0 <= value <= 600.0:
-        return f'delay {value} s is outside [0, 600] s'
-    return None
 
 
 def _check_start_offset(reader: BagReader, start_offset: float) -> None:
@@ -118,8 +105,8 @@ class ReplayNode(Node):
 
     def __init__(self) -> None:
         super().__init__('replay')
-        self.add_on_set_parameters_callback(self.parameters_callback)
-        self.settings = self._declare_parameters()
+        self.parameters = ParameterBinder(self, REPLAY_PARAMETERS)
+        self.settings = self._settings()
         self.reader = BagReader(self.settings.bag)
         for recovery in self.reader.recovered:
             self.get_logger().warning(recovery.describe())
@@ -131,6 +118,7 @@ class ReplayNode(Node):
                 Clock, CLOCK_TOPIC, QoSProfile(depth=VOLATILE_DEPTH,
                                                reliability=ReliabilityPolicy.RELIABLE))
         self.published = 0
+        self.failure: str | None = None  # why playback stopped early (exit code 1)
         self.finished = threading.Event()
         self.stop_requested = threading.Event()
         self.player = threading.Thread(target=self.play, name='player', daemon=True)
@@ -138,50 +126,15 @@ class ReplayNode(Node):
 
     # --- parameters -----------------------------------------------------------------------------
 
-    def _declare_parameters(self) -> PlaybackSettings:
-        self.declare_parameter('bag', '', describe(
-            'bag directory or single .mcap file to play', read_only=True))
-        self.declare_parameter('rate', 1.0, describe(
-            'playback speed: recorded timing divided by rate',
-            floating_point_range=float_range(0.01, 100.0), read_only=True))
-        self.declare_parameter('loop', False, describe(
-            'play again from the start when the bag ends', read_only=True))
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, describe(
-            'topics to play; empty or unset: all', read_only=True))
-        self.declare_parameter('start_offset', 0.0, describe(
-            "[s] skip this much of the bag's beginning",
-            floating_point_range=float_range(0.0, 1e6), read_only=True))
-        self.declare_parameter('publish_clock', True, describe(
-            'publish /clock from the log time when the bag has no /clock of its own',
-            read_only=True))
-        self.declare_parameter('wait_for_subscribers', False, describe(
-            'before playing, wait until every topic has a subscriber (or wait_timeout)',
-            read_only=True))
-        self.declare_parameter('wait_timeout', 10.0, describe(
-            '[s] longest wait for subscribers', floating_point_range=float_range(0.0, 600.0),
-            read_only=True))
-        self.declare_parameter('delay', 0.0, describe(
-            '[s] pause before playing (after any wait for subscribers), e.g. to let discovery '
-            'settle', floating_point_range=float_range(0.0, 600.0), read_only=True))
-        topics = self.get_parameter_or('topics', Parameter('topics', value=[])).value or ()
+    def _settings(self) -> PlaybackSettings:
+        # every playback parameter is read-only: rclpy refuses changes during playback itself
+        values = self.parameters.values
         return PlaybackSettings(
-            bag=self.get_parameter('bag').value,
-            rate=float(self.get_parameter('rate').value),
-            loop=bool(self.get_parameter('loop').value),
-            topics=tuple(t if t.startswith('/') else '/' + t for t in topics),
-            start_offset=float(self.get_parameter('start_offset').value),
-            publish_clock=bool(self.get_parameter('publish_clock').value),
-            wait_for_subscribers=bool(self.get_parameter('wait_for_subscribers').value),
-            wait_timeout=float(self.get_parameter('wait_timeout').value),
-            delay=float(self.get_parameter('delay').value))
-
-    def parameters_callback(self, parameters: list[Parameter]) -> Any:
-        # every playback parameter is read-only, so rclpy refuses changes during playback itself
-        for parameter in parameters:
-            reason = _validate(parameter.name, parameter.value)
-            if reason is not None:
-                return result(reason)
-        return result(None)
+            bag=values['bag'], rate=values['rate'], loop=values['loop'],
+            topics=tuple(t if t.startswith('/') else '/' + t for t in values['topics']),
+            start_offset=values['start_offset'], publish_clock=values['publish_clock'],
+            wait_for_subscribers=values['wait_for_subscribers'],
+            wait_timeout=values['wait_timeout'], delay=values['delay'])
 
     # --- publishers -----------------------------------------------------------------------------
 
@@ -213,7 +166,7 @@ class ReplayNode(Node):
             if profile.durability == 'transient_local':
                 self.latched_topics.append(topic)
         if not publishers:
-            raise BagError(f'{self.reader.path}: nothing to play (selected topics: '
+            raise StartupError(f'{self.reader.path}: nothing to play (selected topics: '
                            f'{list(wanted) or "none"}, in the bag: {sorted(self.reader.topics)})')
         return publishers
 
@@ -231,7 +184,11 @@ class ReplayNode(Node):
     # --- playback -------------------------------------------------------------------------------
 
     def play(self) -> None:
-        """Thread body: publish the bag (again and again with loop), then wait for acks."""
+        """Thread body: publish the bag (again and again with loop), then wait for acks.
+
+        A bag that turns out corrupt part-way (a chunk whose CRC fails) is played up to the
+        bad chunk; the loss is logged and the exit code is 1.
+        """
         try:
             if self.settings.wait_for_subscribers:
                 self._wait_for_subscribers()
@@ -245,11 +202,14 @@ class ReplayNode(Node):
             latched = self._latched_state(first)  # the same for every pass of a loop
             while not self.stop_requested.is_set():
                 count = self._play_once(first, latched)
+                if self.failure is not None:
+                    break
                 self.get_logger().info(f'played {count} messages from {self.reader.path}')
                 if not self.settings.loop or count == 0:
                     break
             self._wait_for_acknowledgements()
         except BagError as error:
+            self.failure = str(error)
             self.get_logger().error(f'playback stopped: {error}')
         finally:
             self.finished.set()
@@ -273,7 +233,7 @@ class ReplayNode(Node):
             self.publishers_by_topic[message.topic].publish(message.data)
             count += 1
         messages = self.reader.messages(selected, start_time=first_log_time)
-        last_clock = None
+        last_clock = last_played = None
         # A garbage collection of this process's objects stalls for tens of ms; messages hold no
         # reference cycles, so collection can wait until the end of the pass.
         gc.freeze()
@@ -283,50 +243,58 @@ class ReplayNode(Node):
                 if not _sleep_until(wall_time, self.stop_requested):
                     break
                 if self.clock_publisher is not None and message.log_time != last_clock:
-                    self.clock_publisher.publish(Clock(clock=_time(message.log_time)))
+                    self.clock_publisher.publish(Clock(clock=to_time(message.log_time)))
                     last_clock = message.log_time
                 self.publishers_by_topic[message.topic].publish(message.data)
                 count += 1
+                last_played = message.log_time
+        except BagError as error:
+            self.failure = str(error)
+            self.get_logger().error(self._loss(error, count - len(latched), first_log_time,
+                                               last_played))
         finally:
             gc.enable()
             gc.unfreeze()
         self.published += count
         return count
 
+    def _loss(self, error: BagError, played: int, first_log_time: int,
+              last_played: int | None) -> str:
+        """What a failure mid-bag cost: the messages played, and those of the bag not played."""
+        where = ('before the first message' if last_played is None else
+                 f'after {(last_played - first_log_time) / 1e9:.3f} s of the bag')
+        text = f'playback stopped {where}: {error}; played {played} messages'
+        if first_log_time == self.reader.start_time:
+            total = sum(self.reader.topics[topic].message_count
+                        for topic in self.publishers_by_topic)
+            text += f' of {total}, {total - played} not played'
+        return text
+
+    def run(self, executor: Executor, stopping: Stopping) -> int | None:
+        """Serve the node until playback is done or SIGINT/SIGTERM; 1 if playback failed."""
+        while not stopping() and not self.finished.is_set():
+            executor.spin_once(timeout_sec=0.1)
+        self.stop()
+        return None if self.failure is None else EXIT_FAILURE
+
+    def stop(self) -> None:
+        """Ask the player to stop and wait for it (up to 10 s)."""
+        self.stop_requested.set()
+        self.player.join(timeout=10.0)
+
+    def destroy_node(self) -> None:
+        self.stop()
+        super().destroy_node()
+
     def _wait_for_acknowledgements(self) -> None:
         for publisher in self.publishers_by_topic.values():
             publisher.wait_for_all_acked(Duration(seconds=5))
 
 
-def _time(nanoseconds: int) -> Time:
-    return Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
-
-
-def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = ReplayNode()
-    except (BagError, InvalidParameterValueException, InvalidParameterTypeException) as error:
-        rclpy.logging.get_logger('replay').error(f'cannot replay: {error}')
-        rclpy.try_shutdown()
-        sys.exit(1)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok() and not node.finished.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        if rclpy.ok():
-            raise
-        # rclpy can fail a take while SIGINT shuts the context down: a clean exit all the same
-    finally:
-        node.stop_requested.set()
-        node.player.join(timeout=10.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: list[str] | None = None) -> int:
+    return run_node(ReplayNode, name='replay', args=args, spin=ReplayNode.run,
+                    startup_errors=(BagError,))
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
