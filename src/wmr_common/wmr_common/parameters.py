@@ -31,6 +31,8 @@ __all__ = [
 
 # Parameter kinds, named after the rcl_interfaces ParameterType they declare as.
 KINDS = ('bool', 'integer', 'double', 'string', 'string_array')
+_KIND_TEXT = {'bool': 'a bool', 'integer': 'an integer', 'double': 'a double',
+              'string': 'a string', 'string_array': 'a list of strings'}
 
 
 def _kind_of(value: Any) -> str:
@@ -48,17 +50,19 @@ def _kind_of(value: Any) -> str:
 
 
 def format_number(value: float) -> str:
-    """A bound or default as people write it: 10, 0.001, 2147483647, 1e+06, .inf (YAML)."""
+    """A bound or default as people write it: 10, 0.001, 1e-9, 1e6, 2147483647, .inf (YAML)."""
     if isinstance(value, bool):
         return str(value).lower()
-    if isinstance(value, float):
-        if math.isinf(value):
-            return '.inf' if value > 0 else '-.inf'
-        if value.is_integer() and abs(value) < 1e6:
-            return str(int(value))
-        text = f'{value:.12g}'
-        return text.replace('e+0', 'e').replace('e+', 'e').replace('e-0', 'e-')
-    return str(value)
+    if not isinstance(value, float):
+        return str(value)
+    if math.isinf(value):
+        return '.inf' if value > 0 else '-.inf'
+    if value != 0.0 and not 1e-3 <= abs(value) < 1e6:
+        mantissa, exponent = f'{value:.12e}'.split('e')
+        return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+    if value.is_integer():
+        return str(int(value))
+    return f'{value:.12g}'
 
 
 @dataclass(frozen=True)
@@ -121,7 +125,7 @@ class ParameterSpec:
         except TypeError:
             kind = type(value).__name__
         if kind != self.kind:
-            return f'{self.name} must be a {self.kind}, got {value!r}'
+            return f'{self.name} must be {_KIND_TEXT[self.kind]}, got {value!r}'
         if self.choices and value not in self.choices:
             return f"{self.name} {value!r} is not one of: {', '.join(self.choices)}"
         if self.low is not None:

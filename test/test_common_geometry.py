@@ -1,0 +1,60 @@
+"""wmr_common.geometry and wmr_common.stamps: yaw, quaternions, the coordinate limit, stamps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Quaternion
+
+from wmr_common.geometry import (
+    MAX_COORDINATE,
+    position_problem,
+    quaternion_z_w,
+    yaw_from_quaternion,
+    yaw_of,
+)
+from wmr_common.stamps import NS, seconds, stamp_ns, to_time
+
+pytestmark = pytest.mark.unit
+
+
+@pytest.mark.parametrize('yaw', [0.0, 0.3, -1.2, math.pi / 2, 3.0, -3.0])
+def test_yaw_of_a_rotation_about_z(yaw: float) -> None:
+    z, w = quaternion_z_w(yaw)
+    assert (z, w) == pytest.approx((math.sin(yaw / 2), math.cos(yaw / 2)))
+    assert yaw_of(Quaternion(z=z, w=w)) == pytest.approx(yaw)
+    assert float(yaw_from_quaternion(0.0, 0.0, z, w)) == pytest.approx(yaw)
+
+
+def test_yaw_of_a_tilted_quaternion_is_its_heading() -> None:
+    """q = q_yaw * q_roll (R = Rz(1.1) Rx(0.4), worked out by hand): the heading is 1.1 rad."""
+    roll, yaw = 0.4, 1.1
+    x, y = math.sin(roll / 2) * math.cos(yaw / 2), math.sin(roll / 2) * math.sin(yaw / 2)
+    z, w = math.cos(roll / 2) * math.sin(yaw / 2), math.cos(roll / 2) * math.cos(yaw / 2)
+    assert yaw_of(Quaternion(x=x, y=y, z=z, w=w)) == pytest.approx(yaw)
+
+
+def test_yaw_from_quaternion_takes_arrays() -> None:
+    yaws = np.array([0.0, 0.5, -2.0])
+    result = yaw_from_quaternion(np.zeros(3), np.zeros(3), np.sin(yaws / 2), np.cos(yaws / 2))
+    assert result == pytest.approx(yaws)
+
+
+@pytest.mark.parametrize('coordinates,problem', [
+    ((0.0, 0.0), None), ((MAX_COORDINATE, -MAX_COORDINATE), None),
+    ((1.7e308, 1.7e308), '1.7e+308 m is beyond the 1e+06 m limit'),
+    ((0.0, -1.0000001e6), '-1e+06 m is beyond the 1e+06 m limit'),
+    ((math.nan, 0.0), 'nan is not finite'), ((0.0, -math.inf), '-inf is not finite'),
+])
+def test_positions_beyond_the_limit_or_not_finite_are_named(coordinates, problem) -> None:
+    assert position_problem(*coordinates) == problem
+
+
+def test_stamps_round_trip_exactly() -> None:
+    for nanoseconds in (0, 1, NS - 1, NS, 123 * NS + 456_789, 2**62):
+        stamp = to_time(nanoseconds)
+        assert isinstance(stamp, Time) and stamp_ns(stamp) == nanoseconds
+    assert seconds(Time(sec=2, nanosec=500_000_000)) == 2.5
