@@ -12,7 +12,9 @@ closes the bag, writes the report, shuts the graph down and prints a summary.
                               [--real-time-factor 4] [--time-limit 120] [--out DIR]
 
 Output goes to ``runs/<timestamp>/`` (or ``--out``): ``summary.json``, ``bag/``,
-``plots/``, ``logs/`` (one log per node). Exit status: 0 goal reached; 2 bad arguments;
+``plots/``, ``logs/`` (one log per node). Arguments are checked against the nodes' own
+parameter ranges (``wmr_sim.parameters``, the planner's table) before anything starts; a bad
+one is one line on stderr and exit 2. Exit status: 0 goal reached; 2 bad arguments;
 3 the controller rejected the law; 4 no plan (the planner's error code is printed);
 5 the goal was not reached in time, or the driven trajectory touched an obstacle; 6 a node
 died or the graph did not come up; 7 the bag could not be read for the report;
@@ -42,15 +44,25 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter as ParameterSetting
 from rosgraph_msgs.msg import Clock
 
+from wmr_common.matching import latest_reports, unmatched
+from wmr_common.parameters import ParameterSpec
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
 from wmr_sim.graph import NodeGraph
+from wmr_sim.parameters import ROBOT_PARAMETERS
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 EXIT_OK, EXIT_USAGE, EXIT_LAW, EXIT_PLAN, EXIT_TIMEOUT, EXIT_GRAPH, EXIT_REPORT = (
     0, 2, 3, 4, 5, 6, 7)
 EXIT_INTERRUPTED = 130
+
+# The publishers whose first messages the run needs and that nothing re-sends once sim time
+# runs: each must have matched every subscription of its topic before the robot is unpaused
+# (the motors' /joint_states are re-requested by the robot's repeated /clock, and the latched
+# /waypoints, /map and /plan reach late subscribers anyway).
+PUBLISHERS_THAT_MATTER = (('controller', '/wheel_cmd'), ('controller', '/controller/state'),
+                          ('robot', '/clock'), ('robot', '/odom'))
 
 
 class MissionError(Exception):
@@ -66,8 +78,30 @@ class Interrupted(Exception):
     """SIGINT/SIGTERM reached the mission runner."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but an error is one line (no usage block): ``mission.py: error: ...``."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see --help)\n')
+
+
+def planner_spec(name: str) -> ParameterSpec:
+    """The planner node's parameter ``name`` as a spec (its table: wmr_planner.config)."""
+    from wmr_planner.config import PARAMETERS
+
+    parameter = next(p for p in PARAMETERS if p.name == name)
+    return ParameterSpec(parameter.name, parameter.default, parameter.description,
+                         low=parameter.low, high=parameter.high)
+
+
+def check_against(option: str, node: str, spec: ParameterSpec, value: Any) -> str | None:
+    """Why ``option`` cannot become ``node``'s parameter ``spec.name`` = value, or None."""
+    reason = spec.check(value)
+    return None if reason is None else f"{option}: the {node}'s {reason}"
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         description='Plan with ACO, drive with a hybrid law, record and report.',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument('--law', default='f3mpi', help='control law (one of the 15 names)')
@@ -90,20 +124,36 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument('--no-plots', action='store_true',
                         help='write summary.json but skip the PNG plots')
     args = parser.parse_args(argv)
-    if args.obstacles < 0:
-        parser.error('--obstacles must be >= 0')
-    if not 0 <= args.seed < 2 ** 32:
-        parser.error('--seed must be in 0..2^32-1')
-    if not (math.isfinite(args.real_time_factor) and args.real_time_factor > 0):
+    # Each option that becomes a node parameter is checked against that parameter's own spec,
+    # so the graph never starts with a value a node would refuse (and die on).
+    problems = [
+        check_against('--obstacles', 'planner', planner_spec('obstacles'), args.obstacles),
+        check_against('--seed', 'planner', planner_spec('scenario_seed'), args.seed),
+        check_against('--start X', 'robot', ROBOT_PARAMETERS['x'], args.start[0]),
+        check_against('--start Y', 'robot', ROBOT_PARAMETERS['y'], args.start[1]),
+        check_against('--real-time-factor', 'robot', ROBOT_PARAMETERS['real_time_factor'],
+                      args.real_time_factor),
+    ]
+    for problem in problems:
+        if problem is not None:
+            parser.error(problem)
+    if not args.real_time_factor > 0:
         parser.error('--real-time-factor must be a positive number')
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         parser.error('--time-limit must be a positive number')
-    if not all(math.isfinite(v) for v in args.start):
-        parser.error('--start must be a finite position: the robot starts there')
     if args.map is not None and not Path(args.map).is_file():
         parser.error(f'--map {args.map}: no such file')
-    if args.out is not None and (Path(args.out) / 'bag').exists():
-        parser.error(f'--out {args.out}: it already holds a run (bag/); choose a new directory')
+    if args.out is not None:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            parser.error(f'--out {args.out}: it exists and is not a directory')
+        if (out / 'bag').exists():
+            parser.error(f'--out {args.out}: it already holds a run (bag/); choose a new '
+                         'directory')
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            parser.error(f'--out {args.out}: cannot create it ({error.strerror or error})')
     # NaN/inf goals are deliberately passed through: the planner rejects them with its error code.
     return args
 
@@ -119,16 +169,20 @@ class Progress:
 
 
 def output_directory(args: argparse.Namespace) -> Path:
+    """``--out`` (created, or refused, by parse_args), else a new ``runs/<timestamp>``.
+
+    Raises:
+        OSError: ``runs/`` cannot be written.
+    """
     if args.out:
-        out = Path(args.out)
-    else:
-        stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
-        out = REPO_ROOT / 'runs' / stamp
-        suffix = 1
-        while out.exists():
-            out = REPO_ROOT / 'runs' / f'{stamp}-{suffix}'
-            suffix += 1
-    out.mkdir(parents=True, exist_ok=True)
+        return Path(args.out)
+    stamp = dt.datetime.now().strftime('%Y%m%d-%H%M%S')
+    out = REPO_ROOT / 'runs' / stamp
+    suffix = 1
+    while out.exists():
+        out = REPO_ROOT / 'runs' / f'{stamp}-{suffix}'
+        suffix += 1
+    out.mkdir(parents=True)
     return out
 
 
@@ -290,6 +344,33 @@ class MissionMonitor(Node):
                     f'{topic} {have}/{want}' for topic, (have, want) in short.items()))
             self.spin_for(0.05)
 
+    def wait_for_matches(self, graph: NodeGraph, timeout: float) -> None:
+        """Wait until each publisher that matters has matched every subscription of its topic.
+
+        The graph can list a subscription before the publisher's writer has matched it (DDS
+        discovery is asymmetric; at real-time factor 1000 the robot once drove 0.63 s late
+        because the controller's /wheel_cmd had not matched the motors yet). Only the
+        publisher knows: the nodes log a match report on every change
+        (``wmr_common.matching``), read here from their logs.
+        """
+        processes = {process.label: process for process in graph.processes}
+        deadline = time.monotonic() + timeout
+        while True:
+            self.check_alive(graph)
+            expected = {(node, topic): self.count_subscribers(topic)
+                        for node, topic in PUBLISHERS_THAT_MATTER}
+            reported = {(node, topic): count
+                        for node in {node for node, _topic in PUBLISHERS_THAT_MATTER}
+                        for topic, count in latest_reports(processes[node].output()).items()}
+            short = unmatched(expected, reported)
+            if not short:
+                return
+            if time.monotonic() > deadline:
+                raise MissionError(EXIT_GRAPH, 'publishers not matched in time: ' + ', '.join(
+                    f'{node} {topic} {have}/{want}'
+                    for (node, topic), (have, want) in short.items()))
+            self.spin_for(0.05)
+
     def unpause(self) -> None:
         """Let sim time run: the robot starts paused so that nothing moves before the plan."""
         result = self.set_parameter(self.robot_client, 'robot',
@@ -362,7 +443,11 @@ class MissionMonitor(Node):
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     progress = Progress()
-    out = output_directory(args)
+    try:
+        out = output_directory(args)
+    except OSError as error:
+        print(f'mission.py: error: cannot create the output directory: {error}', file=sys.stderr)
+        return EXIT_USAGE
 
     def interrupt(signum: int, _frame: object) -> None:
         raise Interrupted(signal.Signals(signum).name)
@@ -405,6 +490,7 @@ def main(argv: list[str] | None = None) -> int:
         monitor.wait_for_subscribers(
             {'/clock': 5, '/odom': 3, '/wheel_cmd': 3, '/joint_states': 2, '/waypoints': 2,
              '/controller/state': 2}, timeout=30.0)
+        monitor.wait_for_matches(graph, timeout=30.0)
         monitor.spin_for(0.2)  # the latched plan reaches the controller
         monitor.unpause()
 
