@@ -36,7 +36,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter, SetParametersResult
 from rcl_interfaces.srv import SetParameters
@@ -46,6 +45,7 @@ from rosgraph_msgs.msg import Clock
 
 from wmr_common.matching import latest_reports, unmatched
 from wmr_common.parameters import ParameterSpec
+from wmr_common.stamps import seconds
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
 from wmr_sim.graph import NodeGraph
@@ -231,10 +231,6 @@ class Plan:
     planning_time: float
 
 
-def _seconds(stamp: Time) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 class MissionMonitor(Node):
     """The mission runner's own node: calls the services and watches the run."""
 
@@ -250,7 +246,7 @@ class MissionMonitor(Node):
         self.robot_client = self.create_client(SetParameters, '/robot/set_parameters')
 
     def clock_callback(self, message: Clock) -> None:
-        self.sim_time = _seconds(message.clock)
+        self.sim_time = seconds(message.clock)
 
     def state_callback(self, message: ControllerState) -> None:
         self.state = message
@@ -401,7 +397,7 @@ class MissionMonitor(Node):
             raise MissionError(EXIT_PLAN, f'no plan from {request.planner_id}: {name} '
                                           f'({response.error_code}): {response.error_msg}')
         return Plan(len(response.path.poses), response.length, response.raw_length,
-                    _seconds(response.planning_time))
+                    seconds(response.planning_time))
 
     def drive(self, graph: NodeGraph, time_limit: float) -> float | None:
         """Watch /controller/state until the goal is reached; return the sim reach time."""
@@ -425,7 +421,7 @@ class MissionMonitor(Node):
             if started is None:
                 continue
             if state.goal_reached:
-                reach = _seconds(state.header.stamp) - started
+                reach = seconds(state.header.stamp) - started
                 self.progress(f'goal reached at t={self.sim_time:.2f} s (sim), '
                               f'{reach:.2f} s after the plan arrived')
                 return reach

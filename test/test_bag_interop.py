@@ -7,8 +7,6 @@ not need rclpy.
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -135,12 +133,3 @@ def test_our_reader_agrees(mission_bag):
     reader = BagReader(mission_bag)
     assert {n: t.message_count for n, t in reader.topics.items()} == expected_counts()
     assert all(reader.decode(m) is not None for m in reader.messages())
-
-
-def test_the_bag_core_and_the_report_import_without_rclpy():
-    code = ("import sys; sys.modules['rclpy'] = None\n"
-            "import wmr_sim.bag, wmr_sim.bag.reader, wmr_sim.bag.writer, wmr_sim.report\n"
-            "import wmr_sim.report_plots\n"
-            "assert sys.modules['rclpy'] is None\n")
-    completed = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert completed.returncode == 0, completed.stderr

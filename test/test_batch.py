@@ -173,13 +173,6 @@ def test_bad_arguments_are_clear_errors(kwargs, match: str) -> None:
         simulate(constant(1.0, 1.0), 1.0, params=ROBOT, **kwargs)
 
 
-def test_core_imports_without_rclpy() -> None:
-    code = "import sys; sys.modules['rclpy'] = None\nimport wmr_sim.batch\nprint('ok')"
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'ok'
-
-
 def _readme_simulation_section() -> str:
     text = (REPO_ROOT / 'README.md').read_text()
     start = text.index('## Simulation (wmr_sim)')

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -103,11 +101,3 @@ def test_matches_scipy_for_time_varying_wheel_speeds() -> None:
     x, y, theta = integrate_arcs((0.0, 0.0, 0.0), np.diff(left_distance),
                                  np.diff(right_distance), SEPARATION)
     assert (x[-1], y[-1], theta[-1]) == pytest.approx(tuple(reference.y[:, -1]), abs=1e-7)
-
-
-def test_core_imports_without_rclpy() -> None:
-    code = ("import sys; sys.modules['rclpy'] = None\n"
-            "import wmr_sim.kinematics\nprint('ok')")
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'ok'

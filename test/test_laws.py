@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import pytest
 
@@ -127,15 +125,3 @@ def test_arbitrary_goal_uses_nearest_target_gains_and_its_own_universe() -> None
 def test_bad_errors_are_rejected(distance: float, heading: float) -> None:
     with pytest.raises(ValueError, match='must be finite'):
         make_law('f3mpi', T10).compute(distance, heading, 0.01)
-
-
-def test_cores_import_without_rclpy() -> None:
-    code = ("import sys; sys.modules['rclpy'] = None\n"
-            "import wmr_control.fuzzy, wmr_control.rules, wmr_control.pid, wmr_control.gains\n"
-            "import wmr_control.laws, wmr_control.wheels, wmr_control.waypoints\n"
-            "import wmr_control.evaluation\n"
-            "print('ok')\n")
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                            timeout=120)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'ok'

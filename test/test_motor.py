@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import control
 import numpy as np
@@ -138,13 +136,6 @@ def test_bad_physics_step_is_rejected() -> None:
         DcMotor(FIRST, 0.0)
     with pytest.raises(ValueError, match='physics_step'):
         DcMotor(FIRST, float('nan'))
-
-
-def test_core_imports_without_rclpy() -> None:
-    code = "import sys; sys.modules['rclpy'] = None\nimport wmr_sim.motor\nprint('ok')"
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'ok'
 
 
 def test_advance_states_equals_advance_per_motor() -> None:

@@ -21,10 +21,11 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
+from wmr_common.geometry import yaw_from_quaternion
 from wmr_msgs.msg import ControllerState, WheelSpeeds
 from wmr_sim.bag import BagError, BagWriter, QosProfile
+from wmr_sim.mission_data import OccupancyMap
 from wmr_sim.report import (
-    OccupancyMap,
     clearances,
     error_statistics,
     point_polyline_distances,
@@ -32,7 +33,6 @@ from wmr_sim.report import (
     read_mission,
     summarize,
     write_report,
-    yaw_from_quaternion,
 )
 
 EPOCH = 1_700_000_000_000_000_000  # [ns] log clock at sim time 0

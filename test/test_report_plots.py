@@ -7,7 +7,8 @@ import pytest
 from matplotlib.image import imread
 from test_report import write_synthetic_mission
 
-from wmr_sim.report import MissionData, read_mission
+from wmr_sim.mission_data import MissionData
+from wmr_sim.report import read_mission
 from wmr_sim.report_plots import (
     errors_figure,
     heading_figure,

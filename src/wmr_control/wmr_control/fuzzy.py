@@ -405,12 +405,3 @@ class MamdaniController:
         shape = np.shape(distance_error)
         return out[0].reshape(shape), out[1].reshape(shape)
 
-
-if __name__ == '__main__':
-    from wmr_control.rules import F3M, build_controller
-
-    controller = build_controller(F3M, distance_max=14.0)
-    # the worked example of section 3.2.2.1: the thesis reports right 2.63, left 3.06 m/s
-    speeds = controller.infer(1.81, -0.495)
-    print(f'F3M(distance 1.81 m, heading -0.495 rad): right {speeds.right:.3f} m/s, '
-          f'left {speeds.left:.3f} m/s')

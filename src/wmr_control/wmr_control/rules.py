@@ -166,3 +166,7 @@ if __name__ == '__main__':
         print(f'{base.name} ({base.source}): {len(base.heading_terms)} x '
               f'{len(base.distance_terms)} = '
               f'{len(base.heading_terms) * len(base.distance_terms)} rules')
+    # the worked example of section 3.2.2.1: the thesis reports right 2.63, left 3.06 m/s
+    speeds = build_controller(F3M, distance_max=14.0).infer(1.81, -0.495)
+    print(f'F3M(distance 1.81 m, heading -0.495 rad): right {speeds.right:.3f} m/s, '
+          f'left {speeds.left:.3f} m/s')

@@ -31,30 +31,27 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from wmr_common.geometry import yaw_from_quaternion
+from wmr_common.stamps import seconds
+
 from .bag import BagError, BagMessage, BagReader
+from .mission_data import OCCUPIED_THRESHOLD, MissionData, OccupancyMap
 
 __all__ = [
-    'OCCUPIED_THRESHOLD',
     'ReportError',
-    'MissionData',
-    'OccupancyMap',
     'read_mission',
     'polyline_length',
     'point_polyline_distances',
     'clearances',
     'error_statistics',
-    'yaw_from_quaternion',
     'summarize',
     'write_report',
 ]
-
-OCCUPIED_THRESHOLD = 50  # occupancy [0..100] at and above which a map cell is an obstacle
 
 EXPECTED_TYPES = {
     '/odom': 'nav_msgs/msg/Odometry',
@@ -74,66 +71,7 @@ class ReportError(BagError):
     """The bag cannot be turned into a report (beyond unreadable: e.g. a directory problem)."""
 
 
-@dataclass
-class OccupancyMap:
-    """An occupancy grid: ``data[row, col]`` in [-1, 100], cell (0, 0) at ``origin``."""
-
-    data: np.ndarray  # (height, width) int
-    resolution: float  # [m] cell side
-    origin_x: float  # [m] map frame position of the grid's corner
-    origin_y: float  # [m]
-    origin_yaw: float = 0.0  # [rad]
-
-    @property
-    def width(self) -> int:
-        return int(self.data.shape[1])
-
-    @property
-    def height(self) -> int:
-        return int(self.data.shape[0])
-
-    def extent(self) -> tuple[float, float, float, float]:
-        """(left, right, bottom, top) [m] for imshow, ignoring any rotation of the origin."""
-        return (self.origin_x, self.origin_x + self.width * self.resolution,
-                self.origin_y, self.origin_y + self.height * self.resolution)
-
-
-@dataclass
-class MissionData:
-    """The time series of one run, times in sim seconds (absolute; see ``t0``)."""
-
-    bag: str
-    t0: float = 0.0  # [s] first sim time in the bag, the origin of the plots
-    odom_t: np.ndarray = field(default_factory=lambda: np.empty(0))
-    odom_xy: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m]
-    odom_yaw: np.ndarray = field(default_factory=lambda: np.empty(0))  # [rad]
-    plan: np.ndarray | None = None  # (n, 2) [m] last /plan
-    waypoints: np.ndarray | None = None  # (n, 2) [m] last /waypoints
-    goal: tuple[float, float] | None = None  # [m]
-    goal_t: float | None = None  # [s] first /goal_pose
-    occupancy: OccupancyMap | None = None
-    pheromone: OccupancyMap | None = None
-    state_t: np.ndarray = field(default_factory=lambda: np.empty(0))
-    distance_error: np.ndarray = field(default_factory=lambda: np.empty(0))  # [m]
-    heading_error: np.ndarray = field(default_factory=lambda: np.empty(0))  # [rad]
-    waypoint_count: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=int))
-    goal_reached: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
-    law: str | None = None
-    command_t: np.ndarray = field(default_factory=lambda: np.empty(0))
-    command: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m/s] left, right
-    speed_t: np.ndarray = field(default_factory=lambda: np.empty(0))
-    speed: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m/s] left, right
-    message_counts: dict[str, int] = field(default_factory=dict)
-    recovered: list[dict[str, Any]] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-
-
 # --- geometry -------------------------------------------------------------------------------------
-
-def yaw_from_quaternion(x: Any, y: Any, z: Any, w: Any) -> Any:
-    """Heading [rad] (rotation about z) of a unit quaternion, in (-pi, pi]."""
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
 
 def polyline_length(points: np.ndarray) -> float:
     """Sum of the segment lengths [m] of an (n, 2) polyline (0 for fewer than 2 points)."""
@@ -198,8 +136,7 @@ def error_statistics(values: np.ndarray) -> dict[str, float] | None:
 # --- reading the bag ------------------------------------------------------------------------------
 
 def _stamp(message: Any) -> float:
-    stamp = message.header.stamp
-    return stamp.sec + stamp.nanosec * 1e-9
+    return seconds(message.header.stamp)
 
 
 class _SimClock:
@@ -273,7 +210,7 @@ def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
     clock_log, clock_sim = [], []
     for message, clock in decoded('/clock'):
         clock_log.append(message.log_time)
-        clock_sim.append(clock.clock.sec + clock.clock.nanosec * 1e-9)
+        clock_sim.append(seconds(clock.clock))
     sim_clock = _SimClock(clock_log, clock_sim)
 
     def when(message: BagMessage, value: Any) -> float:
@@ -423,7 +360,7 @@ def write_report(bag_path: str | os.PathLike[str],
     Raises:
         BagError: the bag is missing, not a bag, or corrupt; or ``out_dir`` cannot be written.
     """
-    from .report_plots import write_plots
+    from .report_plots import write_plots  # here: matplotlib only for those who plot
 
     bag_path = Path(bag_path)
     data = read_mission(bag_path)

@@ -1,6 +1,6 @@
 """The report's figures, drawn headless (matplotlib's Agg canvas, no pyplot, no display).
 
-One function per figure, each taking :class:`wmr_sim.report.MissionData` and returning a
+One function per figure, each taking :class:`wmr_sim.mission_data.MissionData` and returning a
 ``Figure`` with a title, axis labels with units and a legend; :func:`write_plots` saves them as
 PNG. Times on the x axes are sim seconds since the first message of the run.
 """
@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from .report import OCCUPIED_THRESHOLD, MissionData
+from .mission_data import OCCUPIED_THRESHOLD, MissionData
 
 __all__ = [
     'trajectory_figure',

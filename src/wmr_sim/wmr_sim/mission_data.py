@@ -1,0 +1,71 @@
+"""What a mission bag holds, as arrays: the data model of the report (no rclpy, no matplotlib).
+
+``wmr_sim.report.read_mission`` fills :class:`MissionData` from a bag; ``wmr_sim.report``
+computes the summary from it and ``wmr_sim.report_plots`` draws it. Both import this module,
+neither imports the other's internals: the report calls the plots, the plots only read data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ['OCCUPIED_THRESHOLD', 'MissionData', 'OccupancyMap']
+
+OCCUPIED_THRESHOLD = 50  # occupancy [0..100] at and above which a map cell is an obstacle
+
+
+@dataclass
+class OccupancyMap:
+    """An occupancy grid: ``data[row, col]`` in [-1, 100], cell (0, 0) at ``origin``."""
+
+    data: np.ndarray  # (height, width) int
+    resolution: float  # [m] cell side
+    origin_x: float  # [m] map frame position of the grid's corner
+    origin_y: float  # [m]
+    origin_yaw: float = 0.0  # [rad]
+
+    @property
+    def width(self) -> int:
+        return int(self.data.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.data.shape[0])
+
+    def extent(self) -> tuple[float, float, float, float]:
+        """(left, right, bottom, top) [m] for imshow, ignoring any rotation of the origin."""
+        return (self.origin_x, self.origin_x + self.width * self.resolution,
+                self.origin_y, self.origin_y + self.height * self.resolution)
+
+
+@dataclass
+class MissionData:
+    """The time series of one run, times in sim seconds (absolute; see ``t0``)."""
+
+    bag: str
+    t0: float = 0.0  # [s] first sim time in the bag, the origin of the plots
+    odom_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    odom_xy: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m]
+    odom_yaw: np.ndarray = field(default_factory=lambda: np.empty(0))  # [rad]
+    plan: np.ndarray | None = None  # (n, 2) [m] last /plan
+    waypoints: np.ndarray | None = None  # (n, 2) [m] last /waypoints
+    goal: tuple[float, float] | None = None  # [m]
+    goal_t: float | None = None  # [s] first /goal_pose
+    occupancy: OccupancyMap | None = None
+    pheromone: OccupancyMap | None = None
+    state_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    distance_error: np.ndarray = field(default_factory=lambda: np.empty(0))  # [m]
+    heading_error: np.ndarray = field(default_factory=lambda: np.empty(0))  # [rad]
+    waypoint_count: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=int))
+    goal_reached: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
+    law: str | None = None
+    command_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    command: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m/s] left, right
+    speed_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    speed: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # [m/s] left, right
+    message_counts: dict[str, int] = field(default_factory=dict)
+    recovered: list[dict[str, Any]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
