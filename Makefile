@@ -2,7 +2,8 @@
 #
 #   make build   create .venv, install the pinned wheels, colcon build (only what changed)
 #   make run     build, then run the default mission (scripts/mission.py; RUN_ARGS=... passes options)
-#   make test    build, then run every test under test/
+#   make test    build, then run every test under test/ (what CI runs)
+#   make test-fast  build, then run the unit tier only: every test that starts no process
 #   make bench   build, then run the benchmarks under bench/
 #   make lint    ruff over the whole tree (ruff.toml)
 #   make clean   remove build outputs (keeps .venv)
@@ -25,7 +26,7 @@ RUN_ARGS ?=
 # venv underlay (an ament prefix holding the ROS 2 wheels) and the workspace.
 WMR_ENV := source install/setup.bash && export MPLBACKEND=Agg
 
-.PHONY: build run test bench lint clean
+.PHONY: build run test test-fast bench lint clean
 
 build: $(BUILD_STAMP)
 
@@ -50,6 +51,9 @@ run: $(BUILD_STAMP)
 
 test: $(BUILD_STAMP)
 	$(WMR_ENV) && scripts/run_pytest.sh test $(PYTEST_ARGS)
+
+test-fast: $(BUILD_STAMP)
+	$(WMR_ENV) && scripts/run_pytest.sh test -m unit $(PYTEST_ARGS)
 
 bench: $(BUILD_STAMP)
 	$(WMR_ENV) && for b in bench/*_bench.py; do echo "== $$b"; python "$$b"; done

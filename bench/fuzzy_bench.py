@@ -25,7 +25,8 @@ import numpy as np
 
 from wmr_control.rules import RULE_BASES, RuleBase, build_controller
 
-# the skfuzzy reference is test/test_fuzzy.py's: the benchmark times the system the test checks
+# the skfuzzy reference is the tests' (test/support/references.py): the benchmark times the
+# system test_fuzzy.py checks
 sys.path.append(str(Path(__file__).resolve().parent.parent / 'test'))
 
 BATCH = 10_000
@@ -80,7 +81,7 @@ def bench_rule_base(base: RuleBase, budget: float, rng: np.random.Generator) -> 
     single_rate = _rate(single, budget)
     batch_rate = BATCH * _rate(lambda: controller.infer_batch(distance, heading), budget)
 
-    from test_fuzzy import skfuzzy_control_system  # test/ is on sys.path (above)
+    from support.references import skfuzzy_control_system  # test/ is on sys.path (above)
 
     simulation = skfuzzy_control_system(controller, base)
     # skfuzzy interpolates its sampled terms linearly between universe points, an error of up

@@ -31,7 +31,8 @@ from wmr_sim.kinematics import integrate_arc
 from wmr_sim.motor import DcMotor, armature_voltage
 from wmr_sim.params import THESIS_ROBOT
 
-# the scipy reference is test/test_batch.py's: the benchmark times the solution the test checks
+# the scipy reference is the tests' (test/support/references.py): the benchmark times the
+# solution test_batch.py checks
 sys.path.append(str(Path(__file__).resolve().parent.parent / 'test'))
 
 GOAL = (10.0, 10.0)  # [m] the thesis's first target
@@ -77,7 +78,7 @@ def best_of(runs: int, function, *args):
 
 
 def bench_batch(duration: float) -> None:
-    from test_batch import scipy_reference  # test/ is on sys.path (above)
+    from support.references import scipy_reference  # test/ is on sys.path (above)
 
     simulate(go_to_goal, 1.0)  # warm-up
     batch_time, batch = best_of(3, simulate, go_to_goal, duration)

@@ -1,30 +1,145 @@
-"""Shared fixtures: isolated ROS graphs for tests that start nodes.
+"""Test tiers, and isolated ROS graphs for the tests that start nodes.
 
-Every test that starts nodes gets its own ``ROS_DOMAIN_ID`` (allocated with a
-lock file, so concurrent pytest processes on one machine never share one) and
-localhost-only discovery. Nodes run as separate processes through
-``wmr_sim.graph.NodeGraph`` and are stopped at teardown; their logs are
-printed when a test fails.
+Tiers (pytest.ini registers the markers; every test has exactly one):
+
+- ``unit``: starts no process (``make test-fast`` runs exactly these). Enforced: while a unit
+  test runs, starting a process (subprocess, fork, posix_spawn, os.system) raises and fails it.
+- ``graph``: starts ROS 2 node processes; each gets its own ``ROS_DOMAIN_ID`` (a lock-file
+  lease, so concurrent pytest processes on one machine never share one) and localhost-only
+  discovery. Nodes run as separate processes through ``wmr_sim.graph.NodeGraph`` and are
+  stopped at teardown; their logs are printed when a test fails. The ``graph`` fixture is for
+  graph tests only.
+- ``slow``: starts other processes: scripts, benchmarks, an interpreter, make.
+
+Helpers shared by test modules live in the ``support`` package (test/support), never in
+another test module.
 """
 
 from __future__ import annotations
 
+import _posixsubprocess
 import fcntl
 import os
-import threading
-import time
+import subprocess
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 
 from wmr_sim.graph import LEASED_DOMAINS, NodeGraph, lease_domain
 
+from support.ros import RosProbe
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
+TIERS = ('unit', 'graph', 'slow')
+pytest_plugins = ['pytester']  # test_tiers.py runs small test files in this process
+
+# Tiers of tests in files task P owns this round (src/wmr_planner and its tests, issue 15):
+# module -> tier, or module::test -> tier for the exceptions. Markers in those files win;
+# these go once the files carry their own.
+OWNED_ELSEWHERE = {
+    'test_aco.py': 'unit', 'test_aco_thesis.py': 'unit', 'test_astar.py': 'unit',
+    'test_grid.py': 'unit', 'test_grid.py::test_cores_import_without_rclpy': 'slow',
+    'test_maps.py': 'unit', 'test_planning.py': 'unit', 'test_smoothing.py': 'unit',
+    'test_planner_node.py': 'graph',
+    'test_planner_node.py::test_architecture_doc_lists_every_parameter_with_its_default':
+        'unit',
+    'test_planner_bench.py': 'slow', 'test_reproduce_planner.py': 'slow',
+}
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
+
+# --- tiers --------------------------------------------------------------------------------------
+
+def _default_tier(item: pytest.Item) -> str | None:
+    module = Path(item.path).name
+    return OWNED_ELSEWHERE.get(f'{module}::{item.originalname}', OWNED_ELSEWHERE.get(module))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Give every test exactly one tier (before ``-m`` selects by it), or stop the run."""
+    problems = []
+    for item in items:
+        tiers = {marker.name for marker in item.iter_markers() if marker.name in TIERS}
+        if not tiers and (default := _default_tier(item)) is not None:
+            item.add_marker(default)
+            tiers = {default}
+        if len(tiers) != 1:
+            problems.append(f'{item.nodeid}: {"no tier" if not tiers else sorted(tiers)}; '
+                            f'mark it with exactly one of {", ".join(TIERS)}')
+        elif 'graph' in item.fixturenames and tiers != {'graph'}:
+            problems.append(f'{item.nodeid}: uses the graph fixture but is marked '
+                            f'{tiers.pop()}, not graph')
+    if problems:
+        raise pytest.UsageError('test tiers:\n  ' + '\n  '.join(problems))
+
+
+class ProcessInUnitTest(AssertionError):
+    """A unit test started a process."""
+
+
+# subprocess binds fork_exec at import (subprocess._fork_exec), multiprocessing calls it from
+# _posixsubprocess, both may use os.posix_spawn
+_SPAWNERS = [(os, name) for name in ('fork', 'forkpty', 'posix_spawn', 'posix_spawnp', 'system')
+             if hasattr(os, name)] + [(subprocess, '_fork_exec'), (_posixsubprocess, 'fork_exec')]
+
+
+@contextmanager
+def _no_processes(nodeid: str, violations: list[str]) -> Iterator[None]:
+    """Make every way of starting a process raise (and be remembered) for ``nodeid``."""
+    def refuse(owner: object, name: str) -> Callable[..., object]:
+        def refused(*_args: object, **_kwargs: object) -> object:
+            violations.append(f'{owner.__name__}.{name}')
+            raise ProcessInUnitTest(f'{nodeid} is marked unit but started a process '
+                                    f'({owner.__name__}.{name}); mark it graph or slow')
+        return refused
+
+    saved = [(owner, name, getattr(owner, name)) for owner, name in _SPAWNERS]
+    for owner, name, _original in saved:
+        setattr(owner, name, refuse(owner, name))
+    try:
+        yield
+    finally:
+        for owner, name, original in saved:
+            setattr(owner, name, original)
+
+
+_VIOLATIONS = pytest.StashKey[list]()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> object:
+    if item.get_closest_marker('unit') is None:
+        return (yield)
+    violations = item.stash.setdefault(_VIOLATIONS, [])
+    with _no_processes(item.nodeid, violations):
+        return (yield)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> pytest.TestReport:
+    report = yield
+    violations = item.stash.get(_VIOLATIONS, [])
+    if violations and report.passed and report.when == 'call':
+        # the refusal was caught by the code under test: the test fails all the same
+        report.outcome = 'failed'
+        report.longrepr = (f'{item.nodeid} is marked unit but started processes '
+                           f'({", ".join(violations)}); mark it graph or slow')
+    setattr(item, f'rep_{report.when}', report)
+    return report
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    # matplotlib builds its font cache with a subprocess (fc-list) the first time it is used;
+    # on a fresh clone that must not happen inside a unit test
+    import matplotlib.font_manager  # noqa: F401
+
+
+# --- ROS domains and graphs ---------------------------------------------------------------------
 
 class DomainLease:
     """An exclusive lease on one ROS_DOMAIN_ID, held through an flock'ed file."""
@@ -63,87 +178,6 @@ def graph(request: pytest.FixtureRequest, ros_domain: int, tmp_path: Path) -> It
             for process in node_graph.processes:
                 print(f'----- {process.label} (exit {process.returncode}) -----')
                 print(process.output()[-4000:])
-
-
-@pytest.hookimpl(tryfirst=True, hookwrapper=True)
-def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Iterator[None]:
-    outcome = yield
-    report = outcome.get_result()
-    setattr(item, f'rep_{report.when}', report)
-
-
-class CapturedPublisher:
-    """Stands in for a node's publisher in in-process node tests: keeps what is published."""
-
-    def __init__(self) -> None:
-        self.messages: list = []
-
-    def publish(self, msg) -> None:
-        self.messages.append(msg)
-
-
-class RosProbe:
-    """An rclpy node in the test process, in the graph's domain, spun in a thread."""
-
-    def __init__(self, domain_id: int, name: str = 'test_probe') -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.errors: list[str] = []  # exceptions raised while spinning (callbacks, takes)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except ExternalShutdownException:
-                return
-            except Exception as error:  # noqa: BLE001 - kept, shown by wait_for, spin goes on
-                if not self.context.ok():
-                    return  # the context was shut down under us
-                self.errors.append(f'{type(error).__name__}: {error}')
-
-    def wait_for(self, predicate: Callable[[], bool], timeout: float,
-                 what: str = 'condition') -> None:
-        """Poll ``predicate`` until true; fail the test with ``what`` after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return
-            time.sleep(0.02)
-        errors = f'; the probe\'s executor raised: {self.errors[-3:]}' if self.errors else ''
-        raise AssertionError(f'timed out after {timeout} s waiting for {what}{errors}')
-
-    def wait_for_nodes(self, names: list[str], timeout: float = 20.0) -> None:
-        """Wait until every node name (without namespace) is visible in the graph."""
-        def present() -> bool:
-            found = {name for name, _ns in self.node.get_node_names_and_namespaces()}
-            return set(names) <= found
-        self.wait_for(present, timeout, f'nodes {names}')
-
-    def call(self, client, request, timeout: float = 30.0):
-        """Call a service synchronously from the test thread."""
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise AssertionError(f'service {client.srv_name} not available after {timeout} s')
-        future = client.call_async(request)
-        self.wait_for(future.done, timeout, f'response from {client.srv_name}')
-        return future.result()
-
-    def close(self) -> None:
-        import rclpy
-
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
-        self.executor.shutdown()
 
 
 @pytest.fixture

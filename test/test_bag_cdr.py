@@ -23,6 +23,8 @@ from wmr_sim.bag import BagFormatError, MessageDecoder, normalize_type_name
 from wmr_sim.bag.cdr import parse_definitions
 from wmr_sim.bag.schemas import message_definition_text
 
+pytestmark = pytest.mark.unit
+
 
 def type_name_of(message) -> str:
     module = type(message).__module__.split('.')[0]

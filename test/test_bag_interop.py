@@ -7,11 +7,8 @@ not need rclpy.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 import yaml
-from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import PoseStamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -20,12 +17,15 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader as Rosbag2Reader
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from wmr_msgs.msg import ControllerState, WheelSpeeds
 from wmr_sim.bag import BagReader, BagWriter, QosProfile
+
+from support.bags import jazzy_typestore_with_wmr_msgs
+
+pytestmark = pytest.mark.unit
 
 LATCHED = QosProfile(history='keep_last', depth=1, durability='transient_local')
 
@@ -70,15 +70,6 @@ def mission_bag(tmp_path_factory):
 
 def expected_counts():
     return {topic: len(messages) for topic, (_t, messages, _q) in mission_messages().items()}
-
-
-def jazzy_typestore_with_wmr_msgs():
-    store = get_typestore(Stores.ROS2_JAZZY)
-    share = Path(get_package_share_directory('wmr_msgs')) / 'msg'
-    for name in ('WheelSpeeds', 'ControllerState'):
-        store.register(get_types_from_msg((share / f'{name}.msg').read_text(),
-                                          f'wmr_msgs/msg/{name}'))
-    return store
 
 
 def test_mcap_ros2_support_decodes_every_message(mission_bag):

@@ -16,6 +16,8 @@ from wmr_sim.bag import (
 from wmr_sim.bag.errors import BagNotFoundError
 from wmr_sim.bag.metadata import INT64_MAX, emit_yaml, read_metadata_file
 
+pytestmark = pytest.mark.unit
+
 
 def example() -> BagMetadata:
     topic = TopicMetadata('/odom', 'nav_msgs/msg/Odometry', 'cdr',

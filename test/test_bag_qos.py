@@ -15,6 +15,8 @@ from wmr_sim.bag import (
 )
 from wmr_sim.bag.qos import INFINITE_NS
 
+pytestmark = pytest.mark.unit
+
 # What rmw reports for a remote reliable, volatile publisher with default deadline etc.
 REMOTE = QosProfile(history='unknown', depth=0, reliability='reliable', durability='volatile',
                     deadline=INFINITE_NS, lifespan=INFINITE_NS, liveliness='automatic',

@@ -58,6 +58,7 @@ def chunk_layout(path) -> list[tuple[int, int, int]]:
     return result
 
 
+@pytest.mark.unit
 def test_directory_and_single_file_give_the_same_messages_in_log_time_order(bag):
     from_directory = list(BagReader(bag).messages())
     from_file = list(BagReader(bag / 'bag_0.mcap').messages())
@@ -69,6 +70,7 @@ def test_directory_and_single_file_give_the_same_messages_in_log_time_order(bag)
         [odometry(i) for i in range(60)]
 
 
+@pytest.mark.unit
 def test_topics_counts_and_times(bag):
     reader = BagReader(bag)
     assert {n: t.message_count for n, t in reader.topics.items()} == {'/odom': 60,
@@ -79,6 +81,7 @@ def test_topics_counts_and_times(bag):
     assert reader.metadata_file.message_count == 66
 
 
+@pytest.mark.unit
 def test_topic_and_start_time_filters(bag):
     reader = BagReader(bag)
     chatter = list(reader.messages(['/chatter']))
@@ -87,6 +90,7 @@ def test_topic_and_start_time_filters(bag):
     assert [m.log_time for m in late] == [10_000 + 100 * i for i in range(50, 60)]
 
 
+@pytest.mark.unit
 def test_truncated_file_recovers_exactly_the_complete_chunks(bag, tmp_path):
     original = bag / 'bag_0.mcap'
     chunks = chunk_layout(original)
@@ -109,6 +113,7 @@ def test_truncated_file_recovers_exactly_the_complete_chunks(bag, tmp_path):
             assert f'recovered {expected} messages' in recovery.describe()
 
 
+@pytest.mark.unit
 def test_cut_inside_a_chunk_says_where_and_what(bag, tmp_path):
     original = bag / 'bag_0.mcap'
     start, end, _count = chunk_layout(original)[3]
@@ -123,6 +128,7 @@ def test_cut_inside_a_chunk_says_where_and_what(bag, tmp_path):
            f'at byte {start}' in recovery.reason
 
 
+@pytest.mark.unit
 def test_a_corrupt_chunk_stops_recovery_there(bag, tmp_path):
     original = bag / 'bag_0.mcap'
     chunks = chunk_layout(original)
@@ -136,6 +142,7 @@ def test_a_corrupt_chunk_stops_recovery_there(bag, tmp_path):
     assert f'corrupt CHUNK record at byte {chunks[4][0]}' in recovery.reason
 
 
+@pytest.mark.unit
 def test_a_closed_file_is_read_through_its_index_and_a_corrupt_chunk_is_an_error(bag):
     # a closed file is not scanned: opening it reads the summary only, so it opens although a
     # chunk is corrupt; reading that chunk (its CRC is checked) raises, naming the file
@@ -154,6 +161,7 @@ def test_a_closed_file_is_read_through_its_index_and_a_corrupt_chunk_is_an_error
         list(reader.messages())
 
 
+@pytest.mark.unit
 def test_missing_and_non_bag_inputs_raise_clear_errors(tmp_path):
     with pytest.raises(BagNotFoundError, match='no such bag directory or .mcap file'):
         BagReader(tmp_path / 'nothing')
@@ -168,18 +176,21 @@ def test_missing_and_non_bag_inputs_raise_clear_errors(tmp_path):
         BagReader(tmp_path / 'dir')
 
 
+@pytest.mark.unit
 def test_bad_metadata_yaml_is_named(bag):
     (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9')
     with pytest.raises(BagFormatError, match='metadata.yaml: not valid YAML'):
         BagReader(bag)
 
 
+@pytest.mark.unit
 def test_metadata_listing_a_missing_file(bag):
     (bag / 'bag_0.mcap').rename(bag / 'elsewhere.mcap')
     with pytest.raises(BagNotFoundError, match='bag_0.mcap: listed in metadata.yaml but missing'):
         BagReader(bag)
 
 
+@pytest.mark.unit
 def test_a_non_ros2_mcap_is_rejected(tmp_path):
     path = tmp_path / 'json.mcap'
     with open(path, 'wb') as stream:
@@ -193,6 +204,7 @@ def test_a_non_ros2_mcap_is_rejected(tmp_path):
         BagReader(path)
 
 
+@pytest.mark.unit
 def test_decoding_a_payload_that_does_not_match_its_schema(tmp_path):
     writer = BagWriter(tmp_path / 'bag')
     writer.add_topic('/odom', 'nav_msgs/msg/Odometry')
@@ -206,6 +218,7 @@ def test_decoding_a_payload_that_does_not_match_its_schema(tmp_path):
         reader.decoder('/nope')
 
 
+@pytest.mark.slow
 def test_module_demo_describes_a_bag_and_rejects_bad_input(bag, tmp_path):
     import subprocess
     import sys

@@ -17,6 +17,8 @@ from wmr_sim.bag import QosProfile, UnknownTypeError
 from wmr_sim.bag.qos import INFINITE_NS
 from wmr_sim.bag_ros import import_message_type, qos_from_rclpy, qos_to_rclpy
 
+pytestmark = pytest.mark.unit
+
 
 def test_import_message_type_by_name():
     assert import_message_type('nav_msgs/msg/Odometry') is Odometry

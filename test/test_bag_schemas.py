@@ -16,6 +16,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from wmr_sim.bag import UnknownTypeError, message_definition, normalize_type_name, type_hash
 from wmr_sim.bag.schemas import DEFINITION_DELIMITER, message_definition_text
 
+pytestmark = pytest.mark.unit
+
 MISSION_TYPES = [
     'rosgraph_msgs/msg/Clock', 'wmr_msgs/msg/WheelSpeeds', 'sensor_msgs/msg/JointState',
     'nav_msgs/msg/Odometry', 'geometry_msgs/msg/PoseStamped', 'nav_msgs/msg/Path',

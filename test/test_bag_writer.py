@@ -21,6 +21,8 @@ from wmr_sim.bag.metadata import INT64_MAX
 from wmr_sim.bag.qos import serialize_qos_profiles
 from wmr_sim.bag.schemas import message_definition_text
 
+pytestmark = pytest.mark.unit
+
 LATCHED = QosProfile(history='keep_last', depth=1, durability='transient_local')
 
 

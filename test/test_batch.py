@@ -10,11 +10,11 @@ import sys
 import numpy as np
 import pytest
 from conftest import REPO_ROOT
-from scipy.integrate import solve_ivp
 
 from wmr_sim.batch import simulate
-from wmr_sim.motor import armature_voltage
 from wmr_sim.params import RobotParams
+
+from support.references import scipy_reference
 
 # Geometry other than the defaults, so no test depends on wmr_control's calibration.
 ROBOT = RobotParams(wheel_separation=0.37, wheel_radius=0.08)
@@ -31,6 +31,7 @@ def rolled(t: float) -> float:
     return t - TAU * (1.0 - math.exp(-t / TAU))
 
 
+@pytest.mark.unit
 def test_samples_and_initial_pose() -> None:
     result = simulate(constant(0.0, 0.0), 0.5, params=ROBOT, initial_pose=(1.0, 2.0, 3.0))
     assert len(result) == 501 and result.t[0] == 0.0 and result.t[-1] == pytest.approx(0.5)
@@ -40,6 +41,7 @@ def test_samples_and_initial_pose() -> None:
         assert getattr(result, name).shape == (501,)
 
 
+@pytest.mark.unit
 def test_straight_run_equals_the_motor_closed_form() -> None:
     result = simulate(constant(2.0, 2.0), 1.0, params=ROBOT, initial_pose=(0.0, 0.0, 0.5))
     distance = 2.0 * rolled(1.0)
@@ -48,6 +50,7 @@ def test_straight_run_equals_the_motor_closed_form() -> None:
     np.testing.assert_allclose(result.v_left, 2.0 * (1.0 - np.exp(-result.t / TAU)), atol=1e-9)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('physics_step', [1e-4, 1e-3, 1e-2, 0.1])
 def test_constant_commands_from_rest_give_the_exact_arc(physics_step: float) -> None:
     # Both wheels follow the same first-order transient, so the speed ratio, hence the
@@ -61,33 +64,7 @@ def test_constant_commands_from_rest_give_the_exact_arc(physics_step: float) -> 
         (radius * math.sin(heading), radius * (1.0 - math.cos(heading)), heading), abs=1e-9)
 
 
-def scipy_reference(controller, params: RobotParams, duration: float, tolerance: float,
-                    control_period: float = 0.01) -> tuple[float, float, float]:
-    """Final pose of motors (eq. 3.28) + eq. 3.9 solved by scipy's solve_ivp (DOP853).
-
-    An independent solution (also bench/sim_bench.py's baseline): ``controller`` is sampled
-    every ``control_period`` and its command held, integrated period by period to
-    ``tolerance`` (rtol and atol).
-    """
-    gain, tau = params.motor_gain, params.motor_time_constant
-    radius, separation = params.wheel_radius, params.wheel_separation
-    state = np.zeros(5)  # x, y, theta, omega_left, omega_right
-    for k in range(round(duration / control_period)):
-        t = k * control_period
-        command = controller(t, tuple(state[:3]), (radius * state[3], radius * state[4]))
-        volts = [armature_voltage(value, params) for value in command]
-
-        def rhs(_t, z, volts=volts):
-            v_left, v_right = radius * z[3], radius * z[4]
-            speed, omega = 0.5 * (v_left + v_right), (v_right - v_left) / separation
-            return [speed * math.cos(z[2]), speed * math.sin(z[2]), omega,
-                    (gain * volts[0] - z[3]) / tau, (gain * volts[1] - z[4]) / tau]
-
-        state = solve_ivp(rhs, (t, t + control_period), state, method='DOP853',
-                          rtol=tolerance, atol=tolerance).y[:, -1]
-    return tuple(state[:3])
-
-
+@pytest.mark.unit
 def test_feedback_run_matches_scipy_ode_solution() -> None:
     """Motors (eq. 3.28) + eq. 3.9 solved by scipy, control period by control period."""
     goal = (3.0, 2.0)
@@ -104,6 +81,7 @@ def test_feedback_run_matches_scipy_ode_solution() -> None:
     assert result.final_pose == pytest.approx(reference, abs=1e-5)
 
 
+@pytest.mark.unit
 def test_controller_is_sampled_at_control_instants_with_the_current_state() -> None:
     calls = []
 
@@ -122,6 +100,7 @@ def test_controller_is_sampled_at_control_instants_with_the_current_state() -> N
     assert np.all(result.cmd_right == 1.5)
 
 
+@pytest.mark.unit
 def test_stop_ends_the_run_at_a_control_instant() -> None:
     result = simulate(constant(2.0, 2.0), 10.0, params=ROBOT,
                       stop=lambda t, pose: pose[0] >= 1.0)
@@ -129,6 +108,7 @@ def test_stop_ends_the_run_at_a_control_instant() -> None:
     assert round(result.t[-1] / 0.01) * 0.01 == pytest.approx(result.t[-1])
 
 
+@pytest.mark.unit
 def test_command_latency_delays_the_command() -> None:
     prompt = simulate(constant(1.0, 1.0), 0.2, params=ROBOT)
     late = simulate(constant(1.0, 1.0), 0.2, params=ROBOT, command_latency=0.01)
@@ -136,6 +116,7 @@ def test_command_latency_delays_the_command() -> None:
     np.testing.assert_allclose(late.x[10:], prompt.x[:-10], atol=1e-15)
 
 
+@pytest.mark.unit
 def test_commands_are_saturated_like_the_nodes() -> None:
     result = simulate(constant(50.0, -50.0), 0.1, params=ROBOT)
     assert result.v_left.max() == pytest.approx(ROBOT.max_wheel_speed, rel=1e-9)
@@ -143,6 +124,7 @@ def test_commands_are_saturated_like_the_nodes() -> None:
     assert result.cmd_left[-1] == 50.0  # the command as given; the driver limits it
 
 
+@pytest.mark.unit
 def test_same_inputs_same_result() -> None:
     def wobble(t, pose, wheel_speeds):
         return 1.0 + math.sin(5.0 * t), 1.0 + pose[1]
@@ -152,6 +134,7 @@ def test_same_inputs_same_result() -> None:
         assert np.array_equal(getattr(first, name), getattr(second, name))
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('value,match', [
     ((float('nan'), 1.0), 'non-finite'),
     ((1.0,), r'\(left, right\)'),
@@ -162,6 +145,7 @@ def test_bad_controller_output_is_a_clear_error(value, match: str) -> None:
         simulate(lambda t, pose, speeds: value, 1.0, params=ROBOT)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('kwargs,match', [
     ({'control_period': 0.0105}, 'control_period'),
     ({'physics_step': -1e-3}, 'physics_step'),
@@ -179,6 +163,7 @@ def _readme_simulation_section() -> str:
     return text[start:text.index('\n## ', start + 1)]
 
 
+@pytest.mark.slow
 def test_readme_example_prints_what_the_readme_says() -> None:
     section = _readme_simulation_section()
     code = re.search(r'```python\n(.*?)```', section, flags=re.DOTALL).group(1)
@@ -189,6 +174,7 @@ def test_readme_example_prints_what_the_readme_says() -> None:
     assert result.stdout.strip() == claimed
 
 
+@pytest.mark.slow
 def test_bench_batch_part_runs() -> None:
     result = subprocess.run([sys.executable, str(REPO_ROOT / 'bench' / 'sim_bench.py'),
                              '--no-graph', '--duration', '2'], capture_output=True, text=True,

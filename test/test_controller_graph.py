@@ -28,6 +28,8 @@ from wmr_control.evaluation import run_goal
 from wmr_msgs.msg import ControllerState, WheelSpeeds
 from wmr_sim.params import CLOCK_PERIOD
 
+pytestmark = pytest.mark.graph
+
 PARAMS_FILE = (pathlib.Path(get_package_share_directory('wmr_sim')) / 'config'
                / 'thesis_robot.yaml')
 TIMEOUT = 180.0  # [s] wall; discovery and start-up on a loaded 2-core machine can be slow

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 import skfuzzy
-from skfuzzy import control as skfuzzy_control
 
 from wmr_control.fuzzy import (
     LinguisticVariable,
@@ -18,8 +17,11 @@ from wmr_control.fuzzy import (
 )
 from wmr_control.rules import F3M, F5M, F7M, RuleBase, build_controller
 
+from support.references import UNIVERSE_POINTS, skfuzzy_control_system
+
+pytestmark = pytest.mark.unit
+
 SAMPLES = 1000
-UNIVERSE_POINTS = 1001
 
 
 def _skfuzzy_mamdani(controller: MamdaniController, base: RuleBase, distance: np.ndarray,
@@ -47,32 +49,6 @@ def _skfuzzy_mamdani(controller: MamdaniController, base: RuleBase, distance: np
         crisp[wheel] = np.array([skfuzzy.defuzz(universe, row, 'centroid')
                                  for row in aggregate])
     return crisp['left'], crisp['right']
-
-
-def skfuzzy_control_system(controller: MamdaniController,
-                           base: RuleBase) -> skfuzzy_control.ControlSystemSimulation:
-    """The same MFs and rules as a skfuzzy ``ControlSystem``: skfuzzy's own Mamdani machinery.
-
-    Every variable lives on a 1001-point universe; skfuzzy fuzzifies an input by
-    interpolating the sampled terms, ANDs with min, clips and max-aggregates the output
-    terms and takes the centroid. bench/fuzzy_bench.py times this same system.
-    """
-    def variable(kind, label, linguistic):
-        universe = np.linspace(linguistic.low, linguistic.high, UNIVERSE_POINTS)
-        made = kind(universe, label)
-        for term, mf in linguistic.terms:
-            made[term] = skfuzzy.trimf(universe, [mf.a, mf.b, mf.d])
-        return made
-
-    distance = variable(skfuzzy_control.Antecedent, 'distance', controller.distance)
-    heading = variable(skfuzzy_control.Antecedent, 'heading', controller.heading)
-    right = variable(skfuzzy_control.Consequent, 'right', controller.speed)
-    left = variable(skfuzzy_control.Consequent, 'left', controller.speed)
-    rules = [skfuzzy_control.Rule(heading[h] & distance[d],
-                                  (right[base.right[i][j]], left[base.left[i][j]]))
-             for i, h in enumerate(base.heading_terms)
-             for j, d in enumerate(base.distance_terms)]
-    return skfuzzy_control.ControlSystemSimulation(skfuzzy_control.ControlSystem(rules))
 
 
 @pytest.mark.parametrize('base,distance_max,seed', [(F3M, 14.0, 1), (F5M, 32.0, 2),

@@ -11,7 +11,10 @@ import re
 import subprocess
 import sys
 
+import pytest
 from conftest import REPO_ROOT
+
+pytestmark = pytest.mark.slow
 
 ROW = re.compile(r'^(F[357]M)\s+(\d+)\s+([\d,]+)\s+([\d,]+)\s+([\d,.]+)\s+([\d,]+)\s+([\d,]+)'
                  r'\s+([\d.e+-]+)$')

@@ -21,6 +21,8 @@ from wmr_control.gains import (
 from wmr_control.laws import LAW_NAMES
 from wmr_control.pid import PidGains
 
+pytestmark = pytest.mark.unit
+
 EXCERPT = (REPO_ROOT / 'test' / 'data' / 'thesis_control'
            / 'section_4_1_controller_results.txt').read_text()
 LINES = EXCERPT.splitlines()

@@ -17,6 +17,8 @@ from wmr_sim.kinematics import (
     turning_radius,
 )
 
+pytestmark = pytest.mark.unit
+
 SEPARATION = 0.43  # [m] deliberately not the default: nothing here depends on it
 STEP_SIZES = [1e-4, 1e-3, 1e-2, 0.1]  # [s]
 

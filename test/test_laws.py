@@ -11,6 +11,8 @@ from wmr_control.laws import LAW_NAMES, LAWS, UnknownLawError, make_law
 from wmr_control.pid import PidGains
 from wmr_control.rules import F3M, F5M, F7M, build_controller
 
+pytestmark = pytest.mark.unit
+
 T10, T30, T60 = THESIS_TARGETS
 
 

@@ -9,7 +9,10 @@ import re
 import subprocess
 from pathlib import Path
 
+import pytest
 from conftest import REPO_ROOT
+
+pytestmark = pytest.mark.graph
 
 
 def test_make_run_completes_the_default_mission(ros_domain: int, tmp_path: Path) -> None:

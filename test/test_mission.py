@@ -20,12 +20,15 @@ import networkx as nx
 import numpy as np
 import pytest
 from conftest import REPO_ROOT
-from test_astar import networkx_grid
 
 from wmr_control.laws import LAW_NAMES
 from wmr_planner.config import DEFAULT_ROBOT_RADIUS
 from wmr_planner.grid import PlanningGrid
 from wmr_planner.maps import thesis_scenario
+
+from support.references import networkx_grid
+
+pytestmark = pytest.mark.graph
 
 MISSION = REPO_ROOT / 'scripts' / 'mission.py'
 GOAL_TOLERANCE = 0.1  # [m] the controller's default goal_tolerance

@@ -22,6 +22,7 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
 import yaml
 from conftest import REPO_ROOT
 from mcap.reader import make_reader
@@ -32,6 +33,8 @@ from rosgraph_msgs.msg import Clock
 
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
+
+pytestmark = pytest.mark.graph
 
 MISSION = REPO_ROOT / 'scripts' / 'mission.py'
 TIMEOUT = 180.0  # [s] wall

@@ -12,6 +12,8 @@ import scipy.linalg
 from wmr_sim.motor import DcMotor, armature_voltage, expm, state_space, zero_order_hold
 from wmr_sim.params import THESIS_ROBOT, RobotParams
 
+pytestmark = pytest.mark.unit
+
 FIRST = THESIS_ROBOT  # eq. 3.28: K_m = 0.05 rad/s per V, tau = 0.00125 s
 SECOND = RobotParams(motor_model='second_order')  # eq. 3.25 with the line-459 parameters
 VOLTAGE = 240.0  # [V] a step of the armature voltage

@@ -13,7 +13,6 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from conftest import CapturedPublisher
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
@@ -22,6 +21,8 @@ from wmr_msgs.msg import WheelSpeeds
 from wmr_sim.motor import DcMotor
 from wmr_sim.motor_node import MotorNode, side_from
 from wmr_sim.params import THESIS_ROBOT
+
+from support.ros import CapturedPublisher
 
 pytestmark = pytest.mark.unit
 

@@ -12,6 +12,8 @@ from wmr_control.pid import Pid, PidGains
 from wmr_sim.motor import DcMotor
 from wmr_sim.params import THESIS_ROBOT
 
+pytestmark = pytest.mark.unit
+
 DT = 1e-3  # [s] the simulator's physics step
 
 

@@ -58,6 +58,7 @@ def readme_commands() -> list[str]:
             for line in block.splitlines() if line.strip() and not line.startswith('#')]
 
 
+@pytest.mark.unit
 def test_every_readme_command_is_run_somewhere() -> None:
     commands = readme_commands()
     assert set(commands) == set(COVERED), (
@@ -73,6 +74,7 @@ def test_every_readme_command_is_run_somewhere() -> None:
     assert re.search(r'^make test\b', ci, flags=re.MULTILINE)
 
 
+@pytest.mark.unit
 def test_readme_benchmark_commands_are_what_make_bench_runs() -> None:
     """`python bench/<x>_bench.py` in the README: make bench (run by CI) runs each of them."""
     named = set(re.findall(r'`python (bench/\w+_bench\.py)`', README))
@@ -84,6 +86,7 @@ def test_readme_benchmark_commands_are_what_make_bench_runs() -> None:
                      flags=re.MULTILINE)
 
 
+@pytest.mark.graph
 def test_planner_by_hand_serves_plan_path(graph, ros_probe) -> None:
     from wmr_msgs.srv import PlanPath
 
@@ -98,6 +101,7 @@ def test_planner_by_hand_serves_plan_path(graph, ros_probe) -> None:
     assert response.raw_length >= response.length >= 19 * 2 ** 0.5
 
 
+@pytest.mark.slow
 def test_planner_reproduction_command_as_written(tmp_path) -> None:
     command = next(c for c in readme_commands() if 'reproduce_thesis.py planner' in c)
     args = shlex.split(command)
@@ -121,6 +125,7 @@ def mission_help() -> str:
                           capture_output=True, text=True, timeout=60, check=True).stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('option', sorted(set(_mission_options_table())))
 def test_mission_options_in_the_readme_exist(option: str, mission_help: str) -> None:
     assert re.search(rf'(^|\s){re.escape(option)}\b', mission_help), option

@@ -23,6 +23,7 @@ def _blocks(language: str) -> list[str]:
     return re.findall(rf'```{language}\n(.*?)```', SECTION, flags=re.S)
 
 
+@pytest.mark.slow
 def test_python_example_prints_what_the_readme_says() -> None:
     (code,) = _blocks('python')
     result = subprocess.run([sys.executable, '-c', code], cwd=REPO_ROOT, capture_output=True,
@@ -32,6 +33,7 @@ def test_python_example_prints_what_the_readme_says() -> None:
     assert result.stdout.splitlines() == list(expected)
 
 
+@pytest.mark.graph
 def test_controller_command_starts_the_node_with_that_law(graph, ros_probe) -> None:
     command = next(line for block in _blocks('bash') for line in block.splitlines()
                    if 'lib/wmr_control/controller' in line)
@@ -43,6 +45,7 @@ def test_controller_command_starts_the_node_with_that_law(graph, ros_probe) -> N
     assert process.alive()
 
 
+@pytest.mark.slow
 def test_reproduction_command_and_table_match_the_code(tmp_path) -> None:
     command = next(line for block in _blocks('bash') for line in block.splitlines()
                    if 'reproduce_thesis.py controllers' in line)

@@ -9,7 +9,10 @@ import re
 import subprocess
 import sys
 
+import pytest
 from conftest import REPO_ROOT
+
+pytestmark = pytest.mark.graph
 
 
 def test_quick_benchmark_prints_throughput_cpu_share_and_round_trip():

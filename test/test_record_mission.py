@@ -13,10 +13,14 @@ import math
 import threading
 
 import pytest
-from test_record import wait_for_output
 
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
+
+from support.bags import check_independent_readers
+from support.ros import wait_for_output
+
+pytestmark = pytest.mark.graph
 
 START, GOAL = (1.0, 1.0), (20.0, 20.0)  # [m] the thesis scenario's corners
 MISSION_TOPICS = {'/clock', '/odom', '/wheel_speeds', '/joint_states', '/wheel_cmd',
@@ -74,7 +78,6 @@ def test_a_real_run_is_recorded_completely(graph, ros_probe, tmp_path):
     assert reader.recovered == []
     counts = {name: topic.message_count for name, topic in reader.topics.items()}
     assert MISSION_TOPICS <= {name for name, count in counts.items() if count > 0}, counts
-    from test_record import check_independent_readers
 
     check_independent_readers(bag, {t: counts[t] for t in MISSION_TOPICS})
 

@@ -13,9 +13,12 @@ import shlex
 import subprocess
 import sys
 
+import pytest
 from conftest import REPO_ROOT
 from rclpy.parameter_client import AsyncParameterClient
-from test_record import published_counts, start_publisher, wait_for_output
+
+from support.bags import write_odometry_bag
+from support.ros import published_counts, start_publisher, wait_for_output
 
 README = (REPO_ROOT / 'README.md').read_text()
 START = README.index('## Recording, replay and reports')
@@ -54,11 +57,13 @@ def parameter_names(probe, node: str) -> set[str]:
     return set(future.result().result.names) - BUILTIN
 
 
+@pytest.mark.unit
 def test_the_readme_names_three_commands():
     assert [c.split()[0] for c in commands()] == [
         'install/wmr_sim/lib/wmr_sim/record', 'install/wmr_sim/lib/wmr_sim/replay', 'python']
 
 
+@pytest.mark.graph
 def test_record_replay_and_report_commands_run_as_written(graph, ros_probe, tmp_path):
     demo = tmp_path / 'demo'
     publisher = start_publisher(graph, '--count', '100', '--rate', '100')
@@ -95,8 +100,8 @@ def test_record_replay_and_report_commands_run_as_written(graph, ros_probe, tmp_
     assert '/odom [nav_msgs/msg/Odometry] 100 messages' in completed.stdout
 
 
+@pytest.mark.graph
 def test_the_replay_table_lists_its_parameters(graph, ros_probe, tmp_path):
-    from test_replay import write_odometry_bag
 
     bag = write_odometry_bag(tmp_path / 'bag')
     replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(bag), 'loop': True})
@@ -104,6 +109,7 @@ def test_the_replay_table_lists_its_parameters(graph, ros_probe, tmp_path):
     assert parameter_names(ros_probe, 'replay') == set(table('### Replay'))
 
 
+@pytest.mark.unit
 def test_the_example_images_exist():
     images = re.findall(r'\]\((docs/images/[\w.]+\.png)\)', SECTION)
     assert len(images) == 5

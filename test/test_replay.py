@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import String
-from test_record import NOT_ROSOUT, published_counts, start_publisher, wait_for_output
 
-from wmr_sim.bag import BagReader, BagWriter, QosProfile
+from wmr_sim.bag import BagReader
+
+from support.bags import write_odometry_bag
+from support.ros import NOT_ROSOUT, published_counts, start_publisher, wait_for_output
 
 ROUND_TRIP_TIMING = 5e-3  # [s]
 # Every message is replayed within the 5 ms of its recorded timing (the second bag's publish
@@ -29,6 +29,7 @@ ROUND_TRIP_TIMING = 5e-3  # [s]
 # within 1 ms, and no message off by 50 ms; bench/record_bench.py prints both distributions.
 
 
+@pytest.mark.graph
 def test_round_trip_gives_the_same_payloads_in_the_same_order_and_timing(
         graph, ros_probe, tmp_path):
     first, second = tmp_path / 'first', tmp_path / 'second'
@@ -85,29 +86,6 @@ def _stats(deviation: np.ndarray) -> str:
             f'over {deviation.size} messages')
 
 
-def write_odometry_bag(directory):
-    """2 s of /odom at 50 Hz, /chatter at 5 Hz and a latched /map; no /clock."""
-    writer = BagWriter(directory)
-    writer.add_topic('/odom', 'nav_msgs/msg/Odometry', offered_qos_profiles=[QosProfile()])
-    writer.add_topic('/chatter', 'std_msgs/msg/String', offered_qos_profiles=[QosProfile()])
-    writer.add_topic('/map', 'nav_msgs/msg/OccupancyGrid', offered_qos_profiles=[QosProfile(
-        history='keep_last', depth=1, durability='transient_local')])
-    start = 5_000_000_000
-    grid = OccupancyGrid()
-    grid.info.width = grid.info.height = 2
-    grid.data = [0, 100, 0, 0]
-    writer.write('/map', serialize_message(grid), start)
-    for i in range(100):
-        odometry = Odometry()
-        odometry.header.stamp.sec = i
-        writer.write('/odom', serialize_message(odometry), start + i * 20_000_000)
-        if i % 10 == 0:
-            writer.write('/chatter', serialize_message(String(data=str(i))),
-                         start + i * 20_000_000 + 1)
-    writer.close()
-    return directory
-
-
 @pytest.fixture
 def synthetic_bag(tmp_path):
     return write_odometry_bag(tmp_path / 'synthetic')
@@ -131,6 +109,7 @@ class Collector:
             return len(self.items)
 
 
+@pytest.mark.graph
 def test_rate_loop_offset_topics_qos_and_clock(graph, ros_probe, synthetic_bag):
     odom = Collector(ros_probe, Odometry, '/odom')
     clock = Collector(ros_probe, Clock, '/clock')
@@ -168,6 +147,7 @@ def test_rate_loop_offset_topics_qos_and_clock(graph, ros_probe, synthetic_bag):
     assert min(nanoseconds) >= reader.start_time + 1_000_000_000
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize('make_input, message', [
     (lambda d: d / 'missing', 'no such bag directory or .mcap file'),
     (lambda d: (d / 'text.mcap').write_text('not a bag') and d / 'text.mcap',
@@ -182,6 +162,7 @@ def test_bad_bags_stop_replay_with_a_clear_message(graph, ros_probe, tmp_path, m
     assert 'Traceback' not in replay.output()
 
 
+@pytest.mark.graph
 def test_selecting_no_recorded_topic_is_an_error(graph, ros_probe, synthetic_bag):
     replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(synthetic_bag),
                                                           'topics': ['/nothing']})
@@ -191,6 +172,7 @@ def test_selecting_no_recorded_topic_is_an_error(graph, ros_probe, synthetic_bag
     assert 'nothing to play' in replay.output() and 'Traceback' not in replay.output()
 
 
+@pytest.mark.graph
 def test_a_start_offset_beyond_the_end_is_an_error(graph, ros_probe, synthetic_bag):
     # with loop, playing only the latched state again and again would never end
     replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(synthetic_bag),
@@ -202,6 +184,7 @@ def test_a_start_offset_beyond_the_end_is_an_error(graph, ros_probe, synthetic_b
     assert 'Traceback' not in replay.output()
 
 
+@pytest.mark.unit
 def test_schedule_starts_its_clock_when_the_first_message_is_in_hand():
     """Reading the first chunk takes time; it must not make the first message late."""
     from wmr_sim.bag import BagMessage

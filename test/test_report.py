@@ -16,14 +16,12 @@ import sys
 import numpy as np
 import pytest
 from conftest import REPO_ROOT
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import OccupancyGrid, Odometry, Path
+from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
-from rosgraph_msgs.msg import Clock
 
 from wmr_common.geometry import yaw_from_quaternion
-from wmr_msgs.msg import ControllerState, WheelSpeeds
-from wmr_sim.bag import BagError, BagWriter, QosProfile
+from wmr_msgs.msg import ControllerState
+from wmr_sim.bag import BagError, BagWriter
 from wmr_sim.mission_data import OccupancyMap
 from wmr_sim.report import (
     clearances,
@@ -35,109 +33,14 @@ from wmr_sim.report import (
     write_report,
 )
 
-EPOCH = 1_700_000_000_000_000_000  # [ns] log clock at sim time 0
-PLAN = [(1.0, 1.0), (8.0, 1.0), (8.0, 8.0)]  # [m], length 14
-DEPART, ARRIVE = 1.0, 15.5  # [s] sim time: plan received, goal reached
-CORNER = DEPART + 6.9 / (13.8 / (ARRIVE - DEPART))  # [s] at (7.9, 1.1)
-LATCHED = [QosProfile(history='keep_last', depth=1, durability='transient_local')]
-
-
-def robot_pose(t: float) -> tuple[float, float, float]:
-    """x [m], y [m], yaw [rad] at sim time t: 13.8 m at constant speed from DEPART to ARRIVE."""
-    s = min(max(t - DEPART, 0.0), ARRIVE - DEPART) * 13.8 / (ARRIVE - DEPART)
-    if s <= 6.9:
-        return 1.0 + s, 1.1, 0.0
-    return 7.9, 1.1 + (s - 6.9), math.pi / 2
-
-
-def stamp(message, t: float, stamped: bool) -> None:
-    if stamped:
-        message.header.stamp.sec, message.header.stamp.nanosec = divmod(round(t * 1e9), 10**9)
-
-
-def grid(values: np.ndarray, frame: str = 'map') -> OccupancyGrid:
-    message = OccupancyGrid()
-    message.header.frame_id = frame
-    message.info.resolution = 0.5
-    message.info.height, message.info.width = values.shape
-    message.info.origin.orientation.w = 1.0
-    message.data = [int(v) for v in values.ravel()]
-    return message
-
-
-def path(points, frame: str = 'map') -> Path:
-    message = Path()
-    message.header.frame_id = frame
-    for x, y in points:
-        pose = PoseStamped()
-        pose.header.frame_id = frame
-        pose.pose.position.x, pose.pose.position.y = x, y
-        pose.pose.orientation.w = 1.0
-        message.poses.append(pose)
-    return message
-
-
-def write_synthetic_mission(directory, *, stamped: bool = True, time_scale: float = 1.0,
-                            pheromone: bool = True):
-    """A 16 s mission bag; log time = EPOCH + sim time * time_scale; unstamped: stamps 0."""
-    writer = BagWriter(directory)
-    topics = {'/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometry',
-              '/controller/state': 'wmr_msgs/msg/ControllerState',
-              '/wheel_cmd': 'wmr_msgs/msg/WheelSpeeds', '/wheel_speeds': 'wmr_msgs/msg/WheelSpeeds',
-              '/goal_pose': 'geometry_msgs/msg/PoseStamped', '/map': 'nav_msgs/msg/OccupancyGrid',
-              '/plan': 'nav_msgs/msg/Path', '/waypoints': 'nav_msgs/msg/Path'}
-    if pheromone:
-        topics['/planner/pheromone'] = 'nav_msgs/msg/OccupancyGrid'
-    for topic, type_name in topics.items():
-        latched = topic in ('/map', '/plan', '/waypoints', '/planner/pheromone')
-        writer.add_topic(topic, type_name, offered_qos_profiles=LATCHED if latched else [])
-
-    def write(topic: str, message, t: float) -> None:
-        writer.write(topic, serialize_message(message), EPOCH + round(t * time_scale * 1e9))
-
-    occupancy = np.zeros((20, 20), dtype=int)
-    occupancy[8:12, 8:12] = 100  # x, y in [4, 6]
-    occupancy[0, 0] = -1  # unknown is not an obstacle
-    write('/map', grid(occupancy), 0.0)
-    write('/plan', path(PLAN), 0.9)
-    write('/waypoints', path(PLAN), 0.9)
-    if pheromone:
-        write('/planner/pheromone', grid(np.arange(400).reshape(20, 20) % 101), 0.9)
-    goal = PoseStamped()
-    goal.header.frame_id = 'map'
-    goal.pose.position.x, goal.pose.position.y = PLAN[-1]
-    stamp(goal, 0.5, stamped)
-    write('/goal_pose', goal, 0.5)
-    for k in range(1601):  # 100 Hz: /clock and /odom; the corner time is on the grid
-        t = k / 100
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = divmod(k * 10_000_000, 10**9)
-        write('/clock', clock, t)
-        x, y, yaw = robot_pose(t)
-        odometry = Odometry(child_frame_id='base_link')
-        odometry.header.frame_id = 'odom'
-        stamp(odometry, t, stamped)
-        odometry.pose.pose.position.x, odometry.pose.pose.position.y = x, y
-        odometry.pose.pose.orientation.z = math.sin(yaw / 2)
-        odometry.pose.pose.orientation.w = math.cos(yaw / 2)
-        write('/odom', odometry, t)
-        if k % 5 == 0:  # 20 Hz: controller
-            active = t >= DEPART
-            state = ControllerState(law='f3mpi', waypoint_count=3 if active else 0,
-                                    waypoint_index=2 if t >= CORNER else 1,
-                                    goal_reached=t >= ARRIVE)
-            state.distance_error = math.hypot(8.0 - x, 8.0 - y) if active else 0.0
-            state.heading_error = 0.2 * math.sin(t)
-            stamp(state, t, stamped)
-            write('/controller/state', state, t)
-            command = WheelSpeeds(left=0.9, right=1.0)
-            stamp(command, t, stamped)
-            write('/wheel_cmd', command, t)
-            actual = WheelSpeeds(left=0.85, right=0.95)
-            stamp(actual, t, stamped)
-            write('/wheel_speeds', actual, t)
-    writer.close()
-    return directory
+from support.bags import (
+    ARRIVE,
+    DEPART,
+    EPOCH,
+    LATCHED,
+    grid,
+    write_synthetic_mission,
+)
 
 
 @pytest.fixture(scope='module')
@@ -147,11 +50,13 @@ def mission(tmp_path_factory):
 
 # --- geometry, against closed forms -------------------------------------------------------------
 
+@pytest.mark.unit
 def test_polyline_length():
     assert polyline_length(np.array([[0, 0], [3, 4], [3, 10]])) == pytest.approx(11.0)
     assert polyline_length(np.array([[1, 1]])) == 0.0
 
 
+@pytest.mark.unit
 def test_point_polyline_distances():
     polyline = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]])
     points = np.array([[2.0, 1.0], [-3.0, -4.0], [5.0, 2.0], [4.0, 0.0], [3.0, 3.0]])
@@ -159,6 +64,7 @@ def test_point_polyline_distances():
     assert point_polyline_distances(points[:1], polyline[:1]) == pytest.approx([math.sqrt(5)])
 
 
+@pytest.mark.unit
 def test_clearance_to_square_cells():
     data = np.zeros((4, 4), dtype=int)
     data[1, 2] = 100  # row 1, column 2: x in [0, 0.5], y in [2.5, 3] with origin (-1, 2)
@@ -169,6 +75,7 @@ def test_clearance_to_square_cells():
     assert clearances(points, OccupancyMap(np.zeros((2, 2)), 0.5, 0, 0)) is None
 
 
+@pytest.mark.unit
 def test_clearance_with_a_rotated_map_origin():
     data = np.zeros((2, 2), dtype=int)
     data[0, 1] = 100  # grid x in [1, 2], y in [0, 1]; the grid is turned +90 degrees at (0, 0)
@@ -177,6 +84,7 @@ def test_clearance_with_a_rotated_map_origin():
     assert clearances(np.array([[-0.5, 1.5], [0.0, 4.0]]), occupancy) == pytest.approx([0, 2])
 
 
+@pytest.mark.unit
 def test_yaw_and_statistics():
     for yaw in (-3.0, -1.0, 0.0, 0.5, 3.1):
         assert yaw_from_quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)) == \
@@ -205,18 +113,21 @@ def check_mission_summary(summary: dict) -> None:
     assert summary['recovered'] is None
 
 
+@pytest.mark.unit
 def test_summary_of_a_mission_matches_the_closed_forms(mission):
     summary = summarize(read_mission(mission))
     check_mission_summary(summary)
     assert summary['message_counts']['/odom'] == 1601
 
 
+@pytest.mark.unit
 def test_unstamped_messages_use_the_recorded_clock(tmp_path):
     # stamps 0 and a log clock running at half the sim rate: times come from /clock
     bag = write_synthetic_mission(tmp_path / 'bag', stamped=False, time_scale=2.0)
     check_mission_summary(summarize(read_mission(bag)))
 
 
+@pytest.mark.unit
 def test_tracking_error_is_measured_against_the_driven_waypoints(mission):
     data = read_mission(mission)
     data.plan = np.array([[1.0, 0.0], [9.0, 0.0]])  # e.g. a reference plan published later
@@ -228,6 +139,7 @@ def test_tracking_error_is_measured_against_the_driven_waypoints(mission):
     assert summarize(data)['tracking_error']['mean'] > 1.0  # now against the plan
 
 
+@pytest.mark.unit
 def test_write_report_writes_summary_json_and_five_plots(mission, tmp_path):
     summary = write_report(mission, tmp_path / 'report')
     written = json.loads((tmp_path / 'report' / 'summary.json').read_text())
@@ -240,12 +152,14 @@ def test_write_report_writes_summary_json_and_five_plots(mission, tmp_path):
         assert data.startswith(b'\x89PNG\r\n\x1a\n') and len(data) > 10_000
 
 
+@pytest.mark.unit
 def test_a_bag_without_pheromone_gives_four_plots(tmp_path):
     bag = write_synthetic_mission(tmp_path / 'bag', pheromone=False)
     assert write_report(bag, tmp_path / 'report')['plots'] == [
         'trajectory.png', 'heading.png', 'wheel_speeds.png', 'errors.png']
 
 
+@pytest.mark.unit
 def test_report_of_a_truncated_bag_says_what_was_recovered(mission, tmp_path):
     (source,) = mission.glob('*.mcap')
     truncated = tmp_path / 'killed' / 'killed_0.mcap'
@@ -259,6 +173,7 @@ def test_report_of_a_truncated_bag_says_what_was_recovered(mission, tmp_path):
     assert 'was not closed cleanly' in recovery['description']
 
 
+@pytest.mark.unit
 def test_wrong_types_on_mission_topics_are_reported_not_fatal(tmp_path):
     writer = BagWriter(tmp_path / 'bag')
     writer.add_topic('/odom', 'std_msgs/msg/String')
@@ -269,6 +184,7 @@ def test_wrong_types_on_mission_topics_are_reported_not_fatal(tmp_path):
     assert summary['distance_travelled'] is None and len(summary['plots']) == 4
 
 
+@pytest.mark.unit
 def test_bad_input_raises_bag_errors(tmp_path):
     with pytest.raises(BagError, match='no such bag directory'):
         write_report(tmp_path / 'missing', tmp_path / 'report')
@@ -281,6 +197,7 @@ def run_script(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_script_writes_the_report(mission, tmp_path):
     completed = run_script(str(mission), '--out', str(tmp_path / 'out'))
     assert completed.returncode == 0, completed.stderr
@@ -288,6 +205,7 @@ def test_script_writes_the_report(mission, tmp_path):
     check_mission_summary(json.loads((tmp_path / 'out' / 'summary.json').read_text()))
 
 
+@pytest.mark.slow
 def test_script_default_output_is_next_to_the_bag(tmp_path):
     bag = write_synthetic_mission(tmp_path / 'run' / 'bag', pheromone=False)
     completed = run_script(str(bag))
@@ -305,6 +223,7 @@ def corrupt_closed_bag(directory):
     return bag
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('make_input, message', [
     (lambda d: d / 'missing', 'no such bag directory or .mcap file'),
     (lambda d: (d / 'x.mcap').write_bytes(b'\x89MCAP0\r\nbroken') and d / 'x.mcap',
@@ -320,6 +239,7 @@ def test_script_bad_input_is_one_clear_line(tmp_path, make_input, message):
         assert completed.returncode == 2
 
 
+@pytest.mark.unit
 def test_malformed_messages_are_skipped_with_a_warning(tmp_path):
     writer = BagWriter(tmp_path / 'bag')
     writer.add_topic('/odom', 'nav_msgs/msg/Odometry')

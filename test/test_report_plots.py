@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from matplotlib.image import imread
-from test_report import write_synthetic_mission
 
 from wmr_sim.mission_data import MissionData
 from wmr_sim.report import read_mission
@@ -17,6 +16,10 @@ from wmr_sim.report_plots import (
     wheel_speeds_figure,
     write_plots,
 )
+
+from support.bags import write_synthetic_mission
+
+pytestmark = pytest.mark.unit
 
 FIGURES = [trajectory_figure, heading_figure, wheel_speeds_figure, errors_figure,
            pheromone_figure]

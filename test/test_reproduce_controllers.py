@@ -31,6 +31,7 @@ def reproduction(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict, P
     return result.stdout, json.loads((out / 'runs.json').read_text()), out / 'plots'
 
 
+@pytest.mark.slow
 def test_all_45_runs_reach_and_rest_inside_the_tolerance_disc(reproduction) -> None:
     _, data, _ = reproduction
     runs = data['runs']
@@ -43,6 +44,7 @@ def test_all_45_runs_reach_and_rest_inside_the_tolerance_disc(reproduction) -> N
         assert run['final_distance'] < 0.1
 
 
+@pytest.mark.slow
 def test_best_law_is_at_least_as_fast_as_the_thesis_best_row(reproduction) -> None:
     _, data, _ = reproduction
     for k, target in enumerate(THESIS_TARGETS):
@@ -52,6 +54,7 @@ def test_best_law_is_at_least_as_fast_as_the_thesis_best_row(reproduction) -> No
         assert min(times) <= thesis_best, target.name
 
 
+@pytest.mark.slow
 def test_no_run_beats_the_physical_lower_bound(reproduction) -> None:
     """A run faster than the bound would mean a bug in the simulator, a law or the bound."""
     _, data, _ = reproduction
@@ -61,6 +64,7 @@ def test_no_run_beats_the_physical_lower_bound(reproduction) -> None:
         assert bound < run['reach_time'], run
 
 
+@pytest.mark.unit
 def test_lower_bound_by_hand() -> None:
     # (30, 10) from the origin: d = sqrt(1000) = 31.623 m, phi = atan(1/3) = 0.32175 rad,
     # tol 0.1 m: phi - asin(0.1 / d) = 0.31858; L = 0.5 m, V_max = 6 m/s, tau = 1.25 ms:
@@ -71,6 +75,7 @@ def test_lower_bound_by_hand() -> None:
     assert reach_time_lower_bound((0.05, 0.0)) == 0.0
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('law', ['p', 'pi', 'pid'])
 def test_wheel_separation_calibration_heading_settles_as_in_fig_4_1(law: str) -> None:
     """Fig. 4.1 (10x10y): "steady state at 1.8 seconds for P, PI and PID".
@@ -84,6 +89,7 @@ def test_wheel_separation_calibration_heading_settles_as_in_fig_4_1(law: str) ->
     assert metrics.heading_settling_time == pytest.approx(1.8, abs=0.1)
 
 
+@pytest.mark.slow
 def test_table_shows_every_law_next_to_the_thesis_value(reproduction) -> None:
     stdout, data, _ = reproduction
     rows = {line.split()[0]: line for line in stdout.splitlines()
@@ -103,6 +109,7 @@ def test_table_shows_every_law_next_to_the_thesis_value(reproduction) -> None:
     assert '45/45' in stdout
 
 
+@pytest.mark.slow
 def test_plots_per_family_and_target(reproduction) -> None:
     _, _, plots = reproduction
     names = sorted(path.name for path in plots.glob('*.png'))
@@ -114,6 +121,7 @@ def test_plots_per_family_and_target(reproduction) -> None:
         assert path.stat().st_size > 20_000  # three filled panels, not an empty canvas
 
 
+@pytest.mark.slow
 def test_unknown_law_is_a_clear_error_not_a_traceback() -> None:
     result = subprocess.run([sys.executable, str(SCRIPT), 'controllers', '--laws', 'p,f9m'],
                             cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)

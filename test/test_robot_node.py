@@ -11,11 +11,12 @@ import math
 
 import pytest
 import rclpy
-from conftest import CapturedPublisher
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from wmr_sim.robot_node import RobotNode
+
+from support.ros import CapturedPublisher
 
 pytestmark = pytest.mark.unit
 

@@ -15,6 +15,8 @@ from conftest import REPO_ROOT
 
 from wmr_control.rules import F3M, F5M, F7M, RULE_BASES, RuleBase, build_controller
 
+pytestmark = pytest.mark.unit
+
 EXCERPT = (REPO_ROOT / 'test' / 'data' / 'thesis_control'
            / 'section_3_2_2_fuzzy_rules.txt').read_text()
 

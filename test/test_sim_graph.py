@@ -31,6 +31,8 @@ from wmr_sim.batch import simulate
 from wmr_sim.kinematics import integrate_arcs
 from wmr_sim.params import CLOCK_PERIOD, THESIS_ROBOT
 
+pytestmark = pytest.mark.graph
+
 PARAMS_FILE = Path(get_package_share_directory('wmr_sim')) / 'config' / 'thesis_robot.yaml'
 TICK_NS = round(CLOCK_PERIOD * 1e9)
 STARTUP_TIMEOUT = 120.0  # [s] wall; discovery on a loaded 2-core machine can take a while

@@ -29,12 +29,14 @@ def yaml_parameters(path: Path) -> dict:
     return yaml.safe_load(path.read_text())['/**']['ros__parameters']
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('path', [SOURCE_YAML, INSTALLED_YAML], ids=['source', 'installed'])
 def test_yaml_equals_the_dataclass(path: Path) -> None:
     expected = {**THESIS_ROBOT.to_dict(), **TIMING}
     assert yaml_parameters(path) == expected
 
 
+@pytest.mark.unit
 def test_thesis_values() -> None:
     assert THESIS_ROBOT.motor_gain == 0.05 and THESIS_ROBOT.motor_time_constant == 0.00125
     assert THESIS_ROBOT.max_wheel_speed == 6.0  # fig. 3.14
@@ -47,6 +49,7 @@ def test_thesis_values() -> None:
     assert THESIS_ROBOT.dc_gain == 0.05
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('changes,match', [
     ({'wheel_radius': -0.1}, 'wheel_radius must be > 0'),
     ({'wheel_separation': float('nan')}, 'wheel_separation'),
@@ -59,6 +62,7 @@ def test_bad_values_are_rejected_with_the_field_name(changes: dict, match: str) 
         RobotParams(**changes)
 
 
+@pytest.mark.unit
 def test_from_mapping_takes_known_keys_and_converts_integers() -> None:
     params = RobotParams.from_mapping({'wheel_radius': 1, 'real_time_factor': 3.0})
     assert params.wheel_radius == 1.0 and isinstance(params.wheel_radius, float)
@@ -79,6 +83,7 @@ def _values(node) -> dict:
             if name not in ('use_sim_time', 'start_type_description_service')}
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('node_class,kwargs', [
     (MotorNode, {'parameter_overrides': [Parameter('side', value='left')]}),
     (RobotNode, {}),
@@ -103,6 +108,7 @@ def test_node_defaults_equal_the_dataclass(context, node_class, kwargs: dict) ->
         node.destroy_node()
 
 
+@pytest.mark.unit
 def test_robot_declares_the_parameters_other_tools_rely_on(context) -> None:
     node = RobotNode(context=context)
     try:
@@ -114,6 +120,7 @@ def test_robot_declares_the_parameters_other_tools_rely_on(context) -> None:
         node.destroy_node()
 
 
+@pytest.mark.unit
 def test_params_file_is_loaded(context) -> None:
     node = MotorNode(context=context, cli_args=[
         '--ros-args', '--params-file', str(INSTALLED_YAML), '-r', '__node:=motor_right'])
@@ -125,6 +132,7 @@ def test_params_file_is_loaded(context) -> None:
         node.destroy_node()
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('name,value,reason', [
     ('cmd_timeout', float('nan'), 'cmd_timeout'),
     ('cmd_timeout', -1.0, 'cmd_timeout'),
@@ -144,6 +152,7 @@ def test_motor_rejects_bad_parameter_changes_with_a_reason(context, name, value,
         node.destroy_node()
 
 
+@pytest.mark.unit
 def test_motor_accepts_good_parameter_changes(context) -> None:
     node = MotorNode(context=context, parameter_overrides=[Parameter('side', value='left')])
     try:
@@ -156,6 +165,7 @@ def test_motor_accepts_good_parameter_changes(context) -> None:
         node.destroy_node()
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('name,value', [('real_time_factor', -1.0), ('publish_rate', 0.0),
                                         ('real_time_factor', float('nan')), ('x', 1.0)])
 def test_robot_rejects_bad_parameter_changes(context, name, value) -> None:
@@ -167,6 +177,7 @@ def test_robot_rejects_bad_parameter_changes(context, name, value) -> None:
         node.destroy_node()
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize('executable,arguments,message', [
     ('motor', ['-r', '__node:=motor_up'], "set parameter side to 'left' or 'right'"),
     ('motor', ['-p', 'side:=middle'], "side must be 'left' or 'right'"),
@@ -202,6 +213,7 @@ def _readme_parameter_rows() -> list[tuple[str, list[str], str]]:
     return rows
 
 
+@pytest.mark.unit
 def test_readme_parameter_defaults_are_the_nodes_defaults(context) -> None:
     rows = _readme_parameter_rows()
     nodes = {'motor': MotorNode(context=context,

@@ -17,6 +17,8 @@ from wmr_control.laws import LAW_NAMES, ControlLaw, UnknownLawError
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig, WaypointFollower, heading_error, wrap_angle
 
+pytestmark = pytest.mark.unit
+
 # an 8-connected grid path through 1 m cell centres, 45 and 90 degree corners
 GRID_PATH = [(1.5, 1.5), (2.5, 2.5), (3.5, 3.5), (4.5, 3.5), (5.5, 3.5), (6.5, 4.5),
              (6.5, 5.5), (6.5, 6.5), (5.5, 7.5), (5.5, 8.5), (6.5, 9.5), (7.5, 9.5),

@@ -32,6 +32,7 @@ def _interface_files() -> list[tuple[str, str, str]]:
                   for kind in ('msg', 'srv') for path in (root / kind).glob(f'*.{kind}'))
 
 
+@pytest.mark.unit
 def test_interface_list_is_complete() -> None:
     assert sorted(WMR_INTERFACES) == _interface_files()
 
@@ -59,6 +60,7 @@ def _filled(message):
     return message
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('package,kind,name', WMR_INTERFACES)
 def test_interface_round_trips_through_cdr(package: str, kind: str, name: str) -> None:
     cls = _import(package, kind, name)
@@ -71,6 +73,7 @@ def test_interface_round_trips_through_cdr(package: str, kind: str, name: str) -
         assert deserialize_message(data, part) != part()
 
 
+@pytest.mark.unit
 def test_wheel_speeds_fields_and_units() -> None:
     from wmr_msgs.msg import WheelSpeeds
 
@@ -78,6 +81,7 @@ def test_wheel_speeds_fields_and_units() -> None:
     assert fields == {'header': 'std_msgs/Header', 'left': 'double', 'right': 'double'}
 
 
+@pytest.mark.unit
 def test_controller_state_fields() -> None:
     from wmr_msgs.msg import ControllerState
 
@@ -88,6 +92,7 @@ def test_controller_state_fields() -> None:
         'waypoint_index': 'uint32', 'waypoint_count': 'uint32', 'goal_reached': 'boolean'}
 
 
+@pytest.mark.unit
 def test_plan_path_contract_matches_nav2_codes() -> None:
     from wmr_msgs.srv import PlanPath
 
@@ -110,6 +115,7 @@ def test_plan_path_contract_matches_nav2_codes() -> None:
         assert response[field] == kind
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('package,kind,name', WMR_INTERFACES)
 def test_type_description_installed(package: str, kind: str, name: str) -> None:
     share = Path(get_package_share_directory(package))
@@ -129,6 +135,7 @@ def _readme_executables() -> list[tuple[str, str]]:
     return rows
 
 
+@pytest.mark.unit
 def test_readme_names_every_console_script() -> None:
     declared = set()
     for setup in (REPO_ROOT / 'src').glob('*/setup.py'):
@@ -137,6 +144,7 @@ def test_readme_names_every_console_script() -> None:
     assert declared == set(_readme_executables())
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('package,executable', _readme_executables())
 def test_ros2_run_layout(package: str, executable: str) -> None:
     prefix = Path(get_package_prefix(package))
@@ -168,6 +176,7 @@ def _imported_top_level_names(package: str) -> set[str]:
             if name not in sys.stdlib_module_names and name not in ('__future__', package)}
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('package', ['wmr_sim', 'wmr_control', 'wmr_planner'])
 def test_package_xml_declares_every_import(package: str) -> None:
     """rosdep installs what package.xml names: each imported package must be declared."""
@@ -177,6 +186,7 @@ def test_package_xml_declares_every_import(package: str) -> None:
     assert needed - declared == set(), f'{package}/package.xml lacks {sorted(needed - declared)}'
 
 
+@pytest.mark.unit
 def test_readme_shows_the_two_commands_and_ci_runs_one() -> None:
     assert re.search(r'^make run$', README, flags=re.MULTILINE)
     assert re.search(r'^make test$', README, flags=re.MULTILINE)
@@ -186,6 +196,7 @@ def test_readme_shows_the_two_commands_and_ci_runs_one() -> None:
     assert 'make test' in commands
 
 
+@pytest.mark.slow
 def test_build_outputs_are_ignored() -> None:
     ignored = subprocess.run(
         ['git', 'check-ignore', '.venv/', 'build/', 'install/', 'log/', 'runs/'],
@@ -195,6 +206,7 @@ def test_build_outputs_are_ignored() -> None:
     assert ignored.stdout.split() == ['.venv/', 'build/', 'install/', 'log/', 'runs/']
 
 
+@pytest.mark.graph
 def test_plan_path_between_two_processes(graph, ros_probe) -> None:
     """A PlanPath request crosses from this process to the planner process and back.
 
