@@ -107,8 +107,9 @@ def test_numbers_are_written_as_people_write_them(value, text) -> None:
 
 def test_markdown_table_merges_identical_specs_of_several_nodes() -> None:
     shared = ParameterSpec('radius', 0.1, 'wheel radius', 'm', 1e-4, 10.0, read_only=True)
+    rate = ParameterSpec('rate', 2.0, 'how often', 'Hz', 0.0, 1e6)
     first = ParameterTable('motor', (ParameterSpec('side', '', 'which | wheel'), shared))
-    second = ParameterTable('robot', (shared, ParameterSpec('topics', (), 'to record')))
+    second = ParameterTable('robot', (shared, ParameterSpec('topics', (), 'to record'), rate))
     text = markdown_table([first, second], ('parameter', 'node', 'type', 'default', 'unit',
                                            'range', 'read-only', 'meaning'))
     assert text == (
@@ -116,6 +117,7 @@ def test_markdown_table_merges_identical_specs_of_several_nodes() -> None:
         '| --- | --- | --- | --- | --- | --- | --- | --- |\n'
         '| `side` | motor | string | `""` | — |  |  | which \\| wheel |\n'
         '| `radius` | motor, robot | double | 0.1 | m | [1e-4, 10] | yes | wheel radius |\n'
-        '| `topics` | robot | string_array | empty | — |  |  | to record |\n')
+        '| `topics` | robot | string_array | empty | — |  |  | to record |\n'
+        '| `rate` | robot | double | 2.0 | Hz | [0, 1e6] |  | how often |\n')
     with pytest.raises(ValueError, match='unknown columns'):
         markdown_table([first], ('parameter', 'colour'))

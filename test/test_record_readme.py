@@ -1,8 +1,9 @@
-"""README.md, "Recording, replay and reports": its commands run, its tables match the nodes.
+"""README.md, "Recording, replay and reports": its commands run, its summary table is real.
 
 The record, replay and report commands are taken from the README text (with ``runs/demo``
-moved into a temporary directory) and run as written; the parameter tables must list exactly
-the parameters the nodes declare, the summary table only keys the report writes.
+moved into a temporary directory) and run as written; the summary table lists only keys the
+report writes. (The parameter tables are generated from the nodes' specs:
+test_parameter_docs.py.)
 """
 
 from __future__ import annotations
@@ -15,15 +16,12 @@ import sys
 
 import pytest
 from conftest import REPO_ROOT
-from rclpy.parameter_client import AsyncParameterClient
 
-from support.bags import write_odometry_bag
 from support.ros import published_counts, start_publisher, wait_for_output
 
 README = (REPO_ROOT / 'README.md').read_text()
 START = README.index('## Recording, replay and reports')
 SECTION = README[START:README.index('\n## ', START + 1)]
-BUILTIN = {'use_sim_time', 'start_type_description_service'}
 
 
 def commands() -> list[str]:
@@ -49,14 +47,6 @@ def table(heading: str) -> list[str]:
     return names
 
 
-def parameter_names(probe, node: str) -> set[str]:
-    client = AsyncParameterClient(probe.node, node)
-    assert client.wait_for_services(timeout_sec=30.0)
-    future = client.list_parameters()
-    probe.wait_for(future.done, 30.0, f'parameters of {node}')
-    return set(future.result().result.names) - BUILTIN
-
-
 @pytest.mark.unit
 def test_the_readme_names_three_commands():
     assert [c.split()[0] for c in commands()] == [
@@ -70,7 +60,6 @@ def test_record_replay_and_report_commands_run_as_written(graph, ros_probe, tmp_
     recorder = graph.start_command(command('install/wmr_sim/lib/wmr_sim/record', demo),
                                    label='record', cwd=REPO_ROOT)
     wait_for_output(ros_probe, recorder, "subscribed to '/odom'")
-    assert parameter_names(ros_probe, 'record') == set(table('### Recording'))
     published = published_counts(ros_probe, publisher)
     assert recorder.stop(timeout=20) == 0, recorder.output()
     from wmr_sim.bag import BagReader
@@ -98,15 +87,6 @@ def test_record_replay_and_report_commands_run_as_written(graph, ros_probe, tmp_
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.splitlines()[-1] == 'odom'
     assert '/odom [nav_msgs/msg/Odometry] 100 messages' in completed.stdout
-
-
-@pytest.mark.graph
-def test_the_replay_table_lists_its_parameters(graph, ros_probe, tmp_path):
-
-    bag = write_odometry_bag(tmp_path / 'bag')
-    replay = graph.start('wmr_sim', 'replay', parameters={'bag': str(bag), 'loop': True})
-    wait_for_output(ros_probe, replay, 'played')
-    assert parameter_names(ros_probe, 'replay') == set(table('### Replay'))
 
 
 @pytest.mark.unit

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import re
 import subprocess
 from dataclasses import fields
 from pathlib import Path
@@ -193,49 +192,3 @@ def test_bad_start_up_parameters_exit_with_a_clear_message(ros_domain, executabl
     assert result.returncode == 2, output
     assert 'cannot start' in output and message in output
     assert 'Traceback' not in output
-
-
-def _readme_parameter_rows() -> list[tuple[str, list[str], str]]:
-    """(parameter, nodes, default text) for every parameter in the README's table."""
-    text = (REPO_ROOT / 'README.md').read_text()
-    start = text.index('## Simulation (wmr_sim)')
-    section = text[start:text.index('\n## ', start + 1)]
-    rows = []
-    for line in section.splitlines():
-        cells = [cell.strip() for cell in line.strip().strip('|').split('|')]
-        if len(cells) != 5 or not cells[0].startswith('`'):
-            continue
-        names = re.findall(r'`(\w+)`', cells[0])
-        defaults = [part.strip() for part in cells[2].split(',')] if len(names) > 1 else [cells[2]]
-        assert len(defaults) == len(names), line
-        nodes = [part.strip() for part in cells[1].split(',')]
-        rows += [(name, nodes, default) for name, default in zip(names, defaults)]
-    return rows
-
-
-@pytest.mark.unit
-def test_readme_parameter_defaults_are_the_nodes_defaults(context) -> None:
-    rows = _readme_parameter_rows()
-    nodes = {'motor': MotorNode(context=context,
-                                parameter_overrides=[Parameter('side', value='left')]),
-             'robot': RobotNode(context=context)}
-    try:
-        documented = {(name, node) for name, where, _ in rows for node in where}
-        declared = {(name, node_name) for node_name, node in nodes.items()
-                    for name in node.list_parameters([], 0).names
-                    if name not in ('use_sim_time', 'start_type_description_service')}
-        assert documented == declared
-        for name, where, text in rows:
-            for node_name in where:
-                value = nodes[node_name].get_parameter(name).value
-                if text in ('in the config', 'from the node name'):
-                    continue
-                if isinstance(value, bool):
-                    assert text == str(value).lower(), name
-                elif isinstance(value, float):
-                    assert yaml.safe_load(text) == value, name  # YAML numbers, .inf too
-                else:
-                    assert text == value, name
-    finally:
-        for node in nodes.values():
-            node.destroy_node()

@@ -146,12 +146,19 @@ class ParameterSpec:
         return f' {self.unit}' if self.unit else ''
 
     def default_text(self) -> str:
-        """The default as the docs show it: 0.5, true, `f3mpi`, `""`, empty."""
+        """The default as the docs show it: 0.5, 2.0, 100, true, `f3mpi`, `""`, empty.
+
+        A double always shows as one (2.0, not 2): ``-p name:=2`` would be an integer, which a
+        double parameter refuses.
+        """
         if self.kind == 'string':
             return f'`{self.default}`' if self.default else '`""`'
         if self.kind == 'string_array':
             return ', '.join(f'`{item}`' for item in self.default) or 'empty'
-        return format_number(self.default)
+        text = format_number(self.default)
+        if self.kind == 'double' and text.lstrip('-').isdigit():
+            text += '.0'
+        return text
 
     def allowed_text(self) -> str:
         """The range or the choices, for a docs table."""

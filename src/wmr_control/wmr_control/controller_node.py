@@ -55,8 +55,8 @@ def warm_up() -> None:
 class ControllerNode(Node):
     """Thin adapter around ``WaypointFollower`` and ``StepScheduler``."""
 
-    def __init__(self) -> None:
-        super().__init__('controller')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('controller', **kwargs)
         self.parameters = ParameterBinder(self, CONTROLLER_PARAMETERS, self.parameters_changed)
         values = self.parameters.values
         self.follower = WaypointFollower(values['law'], follower_config(values),

@@ -152,8 +152,8 @@ class _RecordingThread(threading.Thread):
 class RecordNode(Node):
     """Records the selected topics into ``output`` until shut down."""
 
-    def __init__(self) -> None:
-        super().__init__('record')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('record', **kwargs)
         self._selection_changed = False
         self.parameters = ParameterBinder(self, RECORD_PARAMETERS, self.parameters_changed)
         values = self.parameters.values

@@ -103,8 +103,8 @@ def _sleep_until(deadline: float, stop: threading.Event) -> bool:
 class ReplayNode(Node):
     """Publishes a bag's messages at their recorded timing."""
 
-    def __init__(self) -> None:
-        super().__init__('replay')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('replay', **kwargs)
         self.parameters = ParameterBinder(self, REPLAY_PARAMETERS)
         self.settings = self._settings()
         self.reader = BagReader(self.settings.bag)
