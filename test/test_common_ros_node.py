@@ -21,6 +21,7 @@ from wmr_common.ros_node import EXIT_BAD_START, EXIT_FAILURE, EXIT_OK, log_match
 pytestmark = pytest.mark.unit
 
 ARGS = ['run_node_test', '--ros-args', '--log-level', 'info']
+RUN = dict(name='probe', args=ARGS, restore_signals=True)  # the test process goes on
 
 
 @pytest.fixture(autouse=True)
@@ -36,7 +37,7 @@ def test_a_node_that_cannot_start_exits_2_with_one_line(capfd) -> None:
     def refuse() -> Node:
         raise StartupError('rate must be in [0, 1] Hz,\n got 2.0')
 
-    assert run_node(refuse, name='probe', args=ARGS) == EXIT_BAD_START
+    assert run_node(refuse, **RUN) == EXIT_BAD_START
     assert 'cannot start: rate must be in [0, 1] Hz, got 2.0' in capfd.readouterr().err
 
 
@@ -48,7 +49,7 @@ def test_rclpy_parameter_errors_and_named_errors_are_start_up_errors(error) -> N
     def fail() -> Node:
         raise error
 
-    assert run_node(fail, name='probe', args=ARGS, startup_errors=(KeyError,)) == \
+    assert run_node(fail, startup_errors=(KeyError,), **RUN) == \
         EXIT_BAD_START
 
 
@@ -57,7 +58,7 @@ def test_an_unexpected_error_propagates_after_the_clean_up() -> None:
         raise ZeroDivisionError('a bug')
 
     with pytest.raises(ZeroDivisionError):
-        run_node(broken, name='probe', args=ARGS)
+        run_node(broken, **RUN)
 
 
 def test_the_spin_decides_the_exit_code() -> None:
@@ -68,7 +69,7 @@ def test_the_spin_decides_the_exit_code() -> None:
         executor.spin_once(timeout_sec=0.0)
         return EXIT_FAILURE
 
-    assert run_node(lambda: Node('probe'), name='probe', args=ARGS, spin=spin) == EXIT_FAILURE
+    assert run_node(lambda: Node('probe'), spin=spin, **RUN) == EXIT_FAILURE
     assert seen == {'name': 'probe', 'ok': True, 'stopping': False}
 
 
@@ -76,7 +77,7 @@ def test_the_spin_decides_the_exit_code() -> None:
 def test_a_signal_stops_the_spin_loop_and_exits_0(number) -> None:
     """The signal only asks the loop to stop: no KeyboardInterrupt inside a callback (a take
     interrupted that way is D8's 'Unable to convert call argument'), no shutdown under it."""
-    calls = []
+    calls, finished = [], []
 
     class Signalling(Node):
         def __init__(self) -> None:
@@ -86,10 +87,13 @@ def test_a_signal_stops_the_spin_loop_and_exits_0(number) -> None:
         def timer_callback(self) -> None:
             calls.append(rclpy.ok())
             if len(calls) == 3:
-                os.kill(os.getpid(), number)
+                for _ in range(5):  # pressed again and again
+                    os.kill(os.getpid(), number)
+                sum(range(100_000))  # Python runs on here: with Python's own handler a
+                finished.append(True)  # KeyboardInterrupt would be raised right here
 
-    assert run_node(Signalling, name='probe', args=ARGS) == EXIT_OK
-    assert len(calls) >= 3 and all(calls)
+    assert run_node(Signalling, **RUN) == EXIT_OK
+    assert len(calls) >= 3 and all(calls) and finished == [True]
 
 
 def test_a_destroyed_node_is_not_spun_again() -> None:
@@ -103,7 +107,7 @@ def test_a_destroyed_node_is_not_spun_again() -> None:
     def spin(node, executor, stopping) -> None:
         return None
 
-    assert run_node(lambda: Tracked('probe'), name='probe', args=ARGS, spin=spin) == EXIT_OK
+    assert run_node(lambda: Tracked('probe'), spin=spin, **RUN) == EXIT_OK
     assert destroyed == [True]
 
 

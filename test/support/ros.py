@@ -86,13 +86,29 @@ class RosProbe:
             return set(names) <= found
         self.wait_for(present, timeout, f'nodes {names}')
 
-    def call(self, client, request, timeout: float = 30.0):
-        """Call a service synchronously from the test thread."""
+    def call(self, client, request, timeout: float = 30.0, resend_after: float | None = None):
+        """Call a service synchronously from the test thread.
+
+        With ``resend_after`` [s] an unanswered request is sent again (for idempotent requests:
+        a new client can see a server before the server's response writer has matched it, and
+        a response sent then is lost; scripts/mission.py does the same).
+        """
         if not client.wait_for_service(timeout_sec=timeout):
             raise AssertionError(f'service {client.srv_name} not available after {timeout} s')
-        future = client.call_async(request)
-        self.wait_for(future.done, timeout, f'response from {client.srv_name}')
-        return future.result()
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            attempt = min(deadline, time.monotonic() + (resend_after or timeout))
+            while not future.done() and time.monotonic() < attempt:
+                time.sleep(0.02)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+            if time.monotonic() >= deadline:
+                errors = f'; the probe\'s executor raised: {self.errors[-3:]}' \
+                    if self.errors else ''
+                raise AssertionError(f'timed out after {timeout} s waiting for a response from '
+                                     f'{client.srv_name}{errors}')
 
     def close(self) -> None:
         import rclpy

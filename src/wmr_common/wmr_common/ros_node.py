@@ -2,11 +2,13 @@
 
 ``main`` of each node is ``return run_node(NodeClass, name='...')``. :func:`run_node`:
 
-- installs its own SIGINT/SIGTERM handlers (rclpy's are off) that only *ask* the spin loop to
-  stop: rclpy's handlers shut the context down at once, under an executor that may be taking a
-  message, and the take then fails ("Unable to convert call argument '0'", a RuntimeError the
-  controller used to exit 1 with). Here nothing is shut down until the loop has returned, in
-  this order: executor, node, context. The loop notices a signal within 0.1 s;
+- installs its own SIGINT/SIGTERM handlers (rclpy's and Python's are off) that only *ask* the
+  spin loop to stop. Python's raises KeyboardInterrupt wherever the main thread is, also inside
+  rclpy's take while it converts a message (which then fails with "Unable to convert call
+  argument '0'", the RuntimeError the controller used to exit 1 with, issue 16 D8), and rclpy's
+  shuts the context down under a running executor. Here nothing is interrupted and nothing is
+  shut down until the loop has returned, in this order: executor, node, context; a signal
+  repeated meanwhile changes nothing. The loop notices a signal within 0.1 s;
 - builds the node; a :class:`~wmr_common.errors.StartupError` (bad parameters, an input that
   cannot be opened), an rclpy ParameterException or one of ``startup_errors`` is logged as
   ``cannot start: <reason>`` on one line and exits with :data:`EXIT_BAD_START` (2);
@@ -61,7 +63,8 @@ def _one_line(error: BaseException) -> str:
 def run_node(make_node: Callable[[], Node], *, name: str, args: list[str] | None = None,
              spin: Spin = spin_until_stopped,
              executor: Callable[[], Executor] = SingleThreadedExecutor,
-             startup_errors: tuple[type[Exception], ...] = ()) -> int:
+             startup_errors: tuple[type[Exception], ...] = (),
+             restore_signals: bool = False) -> int:
     """Run one node until SIGINT/SIGTERM (or until ``spin`` returns); return the exit code.
 
     Args:
@@ -72,6 +75,9 @@ def run_node(make_node: Callable[[], Node], *, name: str, args: list[str] | None
             or it is done; returns the exit code (None: 0).
         executor: the executor class (or factory) to spin with.
         startup_errors: further exception types that mean "cannot start" (exit 2).
+        restore_signals: put the previous SIGINT/SIGTERM handlers back at the end (a caller
+            that goes on, e.g. a test); by default they are ignored from then on, so that a
+            Ctrl-C pressed again while the process exits changes nothing.
     """
     stop = threading.Event()
     previous = {number: signal.signal(number, lambda *_: stop.set())
@@ -94,7 +100,7 @@ def run_node(make_node: Callable[[], Node], *, name: str, args: list[str] | None
     finally:
         rclpy.try_shutdown()
         for number, handler in previous.items():
-            signal.signal(number, handler)
+            signal.signal(number, handler if restore_signals else signal.SIG_IGN)
 
 
 def log_matches(node: Node, topic: str) -> PublisherEventCallbacks:
