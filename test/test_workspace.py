@@ -177,7 +177,7 @@ def _imported_top_level_names(package: str) -> set[str]:
 
 
 @pytest.mark.unit
-@pytest.mark.parametrize('package', ['wmr_sim', 'wmr_control', 'wmr_planner'])
+@pytest.mark.parametrize('package', ['wmr_common', 'wmr_sim', 'wmr_control', 'wmr_planner'])
 def test_package_xml_declares_every_import(package: str) -> None:
     """rosdep installs what package.xml names: each imported package must be declared."""
     xml = (REPO_ROOT / 'src' / package / 'package.xml').read_text()
