@@ -101,7 +101,7 @@ def test_malformed_wheel_states_are_ignored(robot, name, position, velocity) -> 
     robot.joint_states_callback(joint_state(TICK, 'left_wheel_joint', [0.1], [1.0]))
     robot.joint_states_callback(joint_state(TICK, name, position, velocity))
     assert not robot.wheels_reported(TICK)
-    assert 'right' not in robot.reports
+    assert 'right' not in robot.odometry.reports
 
 
 def test_a_restarted_motor_is_resynchronised_without_motion(robot) -> None:

@@ -29,6 +29,25 @@ _SIZE = (7.0, 4.8)  # [in]
 _DPI = 90
 
 
+def _label(axes, title: str | None, xlabel: str | None, ylabel: str, grid: bool = True) -> None:
+    """Title, axis labels with units and the light grid every figure has."""
+    if title is not None:
+        axes.set_title(title)
+    if xlabel is not None:
+        axes.set_xlabel(xlabel)
+    axes.set_ylabel(ylabel)
+    if grid:
+        axes.grid(True, alpha=0.3)
+
+
+def _legend(axes, absent: str | None = None) -> None:
+    """A legend when something labelled was drawn; else, with ``absent``, say what is missing."""
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(loc='best', fontsize='small')
+    elif absent is not None:
+        _no_data(axes, absent)
+
+
 def _no_data(axes, text: str) -> None:
     axes.text(0.5, 0.5, text, ha='center', va='center', transform=axes.transAxes, color='gray')
 
@@ -65,12 +84,8 @@ def trajectory_figure(data: MissionData) -> Figure:
     if not len(data.odom_xy) and data.occupancy is None:
         _no_data(axes, 'no /odom and no /map in this bag')
     axes.set_aspect('equal', adjustable='datalim')
-    axes.set_title('Trajectory over the map')
-    axes.set_xlabel('x [m]')
-    axes.set_ylabel('y [m]')
-    axes.grid(True, alpha=0.3)
-    if axes.get_legend_handles_labels()[0]:
-        axes.legend(loc='best', fontsize='small')
+    _label(axes, 'Trajectory over the map', 'x [m]', 'y [m]')
+    _legend(axes)
     return figure
 
 
@@ -81,13 +96,8 @@ def heading_figure(data: MissionData) -> Figure:
     if len(data.odom_t):
         axes.plot(data.odom_t - data.t0, np.degrees(data.odom_yaw), color='tab:blue',
                   label='heading (/odom)')
-        axes.legend(loc='best', fontsize='small')
-    else:
-        _no_data(axes, 'no /odom in this bag')
-    axes.set_title('Heading')
-    axes.set_xlabel('time [s]')
-    axes.set_ylabel('heading [deg]')
-    axes.grid(True, alpha=0.3)
+    _legend(axes, 'no /odom in this bag')
+    _label(axes, 'Heading', 'time [s]', 'heading [deg]')
     return figure
 
 
@@ -103,14 +113,8 @@ def wheel_speeds_figure(data: MissionData) -> Figure:
         if len(data.speed_t):
             axes.plot(data.speed_t - data.t0, data.speed[:, index], color=colors[index],
                       lw=1.6, label=f'{side} actual')
-    if len(data.command_t) or len(data.speed_t):
-        axes.legend(loc='best', fontsize='small')
-    else:
-        _no_data(axes, 'no /wheel_cmd or /wheel_speeds in this bag')
-    axes.set_title('Wheel speeds: commands and actual')
-    axes.set_xlabel('time [s]')
-    axes.set_ylabel('wheel rim speed [m/s]')
-    axes.grid(True, alpha=0.3)
+    _legend(axes, 'no /wheel_cmd or /wheel_speeds in this bag')
+    _label(axes, 'Wheel speeds: commands and actual', 'time [s]', 'wheel rim speed [m/s]')
     return figure
 
 
@@ -126,16 +130,10 @@ def errors_figure(data: MissionData) -> Figure:
         if len(reached):
             for axes in (distance_axes, heading_axes):
                 axes.axvline(time[reached[0]], color='gray', ls=':', label='goal reached')
-        distance_axes.legend(loc='best', fontsize='small')
-        heading_axes.legend(loc='best', fontsize='small')
-    else:
-        _no_data(distance_axes, 'no /controller/state in this bag')
-    distance_axes.set_title('Controller errors')
-    distance_axes.set_ylabel('distance [m]')
-    heading_axes.set_ylabel('heading [rad]')
-    heading_axes.set_xlabel('time [s]')
-    for axes in (distance_axes, heading_axes):
-        axes.grid(True, alpha=0.3)
+    _legend(distance_axes, 'no /controller/state in this bag')
+    _legend(heading_axes)
+    _label(distance_axes, 'Controller errors', None, 'distance [m]')
+    _label(heading_axes, None, 'time [s]', 'heading [rad]')
     return figure
 
 
@@ -152,11 +150,8 @@ def pheromone_figure(data: MissionData) -> Figure:
     figure.colorbar(image, ax=axes, label='pheromone (scaled 0-100)')
     _draw_paths(axes, data)
     axes.set_aspect('equal', adjustable='datalim')
-    axes.set_title('Pheromone map')
-    axes.set_xlabel('x [m]')
-    axes.set_ylabel('y [m]')
-    if axes.get_legend_handles_labels()[0]:
-        axes.legend(loc='best', fontsize='small')
+    _label(axes, 'Pheromone map', 'x [m]', 'y [m]', grid=False)
+    _legend(axes)
     return figure
 
 

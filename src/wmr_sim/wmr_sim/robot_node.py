@@ -79,17 +79,9 @@ class RobotNode(Node):
             f'/odom at {NS / self.publish_period_ns:g} Hz')
 
     @property
-    def time_ns(self) -> int:
-        """Sim time [ns] of the pose: the last tick integrated."""
-        return self.odometry.time_ns
-
-    @property
     def pose(self) -> Pose:
+        """(x [m], y [m], theta [rad]) at the last tick integrated (``odometry.time_ns``)."""
         return self.odometry.pose
-
-    @property
-    def reports(self) -> dict[str, tuple[int, float, float]]:
-        return self.odometry.reports
 
     # ------------------------------------------------------------------ parameters
     def parameters_changed(self, changes: dict[str, Any]) -> None:
@@ -101,7 +93,7 @@ class RobotNode(Node):
             self.restart_pacing()
         if 'publish_rate' in changes:
             self.publish_period_ns = max(1, round(NS / changes['publish_rate']))
-            self.next_publish_ns = self.time_ns
+            self.next_publish_ns = self.odometry.time_ns
 
     # ------------------------------------------------------------------ wheels
     def joint_states_callback(self, msg: JointState) -> None:
@@ -133,10 +125,10 @@ class RobotNode(Node):
     # ------------------------------------------------------------------ outputs
     def publish_outputs(self) -> None:
         """/odom and /wheel_speeds at time_ns if due, then /clock."""
-        stamp = to_time(self.time_ns)
-        if self.time_ns >= self.next_publish_ns:
+        stamp = to_time(self.odometry.time_ns)
+        if self.odometry.time_ns >= self.next_publish_ns:
             period = self.publish_period_ns
-            self.next_publish_ns = (self.time_ns // period + 1) * period
+            self.next_publish_ns = (self.odometry.time_ns // period + 1) * period
             v_left, v_right = self.odometry.wheel_speeds()
             speed, omega = body_velocity(v_left, v_right, self.values['wheel_separation'])
             x, y, theta = self.pose
@@ -157,28 +149,28 @@ class RobotNode(Node):
 
     # ------------------------------------------------------------------ pacing
     def restart_pacing(self) -> None:
-        self.pacer.restart(time.monotonic(), self.time_ns)
+        self.pacer.restart(time.monotonic(), self.odometry.time_ns)
 
     def run(self, executor: Executor, stopping: Stopping) -> None:
         """The lock-step loop; returns once ``stopping()`` (SIGINT/SIGTERM)."""
         self.restart_pacing()
         self.publish_outputs()
         sent = waiting_since = time.monotonic()
-        report_wall, report_sim = sent, self.time_ns
+        report_wall, report_sim = sent, self.odometry.time_ns
         while not stopping():
-            target = self.time_ns + self.tick_ns
+            target = self.odometry.time_ns + self.tick_ns
             if self.wheels_reported(target) and not self.values['paused']:
                 self.advance_pose(target)
-                deadline = self.pacer.deadline(self.time_ns, time.monotonic())
+                deadline = self.pacer.deadline(self.odometry.time_ns, time.monotonic())
                 while not stopping() and time.monotonic() < deadline:
                     executor.spin_once(timeout_sec=deadline - time.monotonic())
                 self.publish_outputs()
                 sent = waiting_since = time.monotonic()
                 if sent - report_wall >= 10.0:
                     self.get_logger().info(
-                        f'sim time {self.time_ns / NS:.2f} s; real-time factor '
-                        f'{(self.time_ns - report_sim) / NS / (sent - report_wall):.2f}')
-                    report_wall, report_sim = sent, self.time_ns
+                        f'sim time {self.odometry.time_ns / NS:.2f} s; real-time factor '
+                        f'{(self.odometry.time_ns - report_sim) / NS / (sent - report_wall):.2f}')
+                    report_wall, report_sim = sent, self.odometry.time_ns
                 continue
             now = time.monotonic()
             if now - sent > _RESEND:  # unanswered (e.g. at start-up, before discovery): again
@@ -189,7 +181,7 @@ class RobotNode(Node):
                         f'waiting for motor(s) {", ".join(self.odometry.missing(target))} to '
                         f'report t = {target / NS:.3f} s; sim time is held',
                         throttle_duration_sec=10.0)
-                self.clock_pub.publish(Clock(clock=to_time(self.time_ns)))
+                self.clock_pub.publish(Clock(clock=to_time(self.odometry.time_ns)))
                 sent = now
             executor.spin_once(timeout_sec=0.05)
 
