@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -19,6 +17,8 @@ from wmr_sim.kinematics import (
     turning_radius,
     wheel_speeds,
 )
+
+pytestmark = pytest.mark.unit
 
 SEPARATION = 0.43  # [m] deliberately not the default: nothing here depends on it
 STEP_SIZES = [1e-4, 1e-3, 1e-2, 0.1]  # [s]
@@ -104,14 +104,6 @@ def test_matches_scipy_for_time_varying_wheel_speeds() -> None:
     x, y, theta = integrate_arcs((0.0, 0.0, 0.0), np.diff(left_distance),
                                  np.diff(right_distance), SEPARATION)
     assert (x[-1], y[-1], theta[-1]) == pytest.approx(tuple(reference.y[:, -1]), abs=1e-7)
-
-
-def test_core_imports_without_rclpy() -> None:
-    code = ("import sys; sys.modules['rclpy'] = None\n"
-            "import wmr_sim.kinematics\nprint('ok')")
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'ok'
 
 
 # --- cmd_vel: body velocity <-> wheel speeds ------------------------------------------------

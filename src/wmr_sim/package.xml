@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>wmr_common</exec_depend>
   <exec_depend>wmr_msgs</exec_depend>
   <!-- the LiDAR and the scenario generator use its grid, ray traversal and maps -->
   <exec_depend>wmr_planner</exec_depend>
