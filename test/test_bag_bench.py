@@ -9,7 +9,10 @@ import re
 import subprocess
 import sys
 
+import pytest
 from conftest import REPO_ROOT
+
+pytestmark = pytest.mark.slow
 
 ROW = re.compile(r'^(/\S+)\s+(\d+)\s+([\d,]+)\s+([\d,]+)\s+([\d.]+)$', flags=re.MULTILINE)
 

@@ -25,6 +25,8 @@ from wmr_msgs.msg import ControllerState, WheelSpeeds
 from wmr_sim.bag import BagError, BagFormatError, BagReader, BagWriter, normalize_type_name
 from wmr_sim.bag.schemas import message_definition_text
 
+pytestmark = pytest.mark.unit
+
 
 def type_name_of(message) -> str:
     module = type(message).__module__.split('.')[0]

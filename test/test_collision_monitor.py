@@ -36,11 +36,13 @@ def monitor_with(points, stamp: float = 0.0, **params) -> CollisionMonitor:
     return monitor
 
 
+@pytest.mark.unit
 def test_a_clear_path_passes_the_command_unchanged():
     step = monitor_with(np.zeros((0, 2))).filter(AHEAD, 0.0)
     assert (step.command, step.action, step.reason) == (AHEAD, Action.NONE, 'clear')
 
 
+@pytest.mark.unit
 def test_points_in_the_stop_zone_stop_the_robot_but_let_it_turn():
     monitor = monitor_with(wall_at(0.5))  # stop zone at V = 1: 0.8 m
     step = monitor.filter(AHEAD, 0.0)
@@ -51,6 +53,7 @@ def test_points_in_the_stop_zone_stop_the_robot_but_let_it_turn():
     assert step.action is Action.STOP and step.command == pytest.approx((-0.2, 0.2))
 
 
+@pytest.mark.unit
 def test_fewer_than_min_points_do_nothing():
     step = monitor_with(wall_at(0.5, ys=(-0.1, 0.0, 0.1))).filter(AHEAD, 0.0)
     assert (step.action, step.stop_points, step.slowdown_points) == (Action.NONE, 3, 3)
@@ -58,6 +61,7 @@ def test_fewer_than_min_points_do_nothing():
     assert step.action is Action.STOP
 
 
+@pytest.mark.unit
 def test_points_in_the_slowdown_zone_scale_both_wheels():
     monitor = monitor_with(wall_at(1.0))  # beyond 0.8 m, within 1.5 m
     step = monitor.filter(WheelSpeeds(1.0, 2.0), 0.0)
@@ -66,6 +70,7 @@ def test_points_in_the_slowdown_zone_scale_both_wheels():
     assert monitor_with(wall_at(1.6)).filter(AHEAD, 0.0).action is Action.NONE  # past 1.5 m
 
 
+@pytest.mark.unit
 def test_zone_edges_sideways():
     inside = np.array([[0.5, y] for y in (0.34, 0.345, -0.34, -0.345)])
     outside = inside * [1.0, 1.03]  # |y| >= 0.35 + a little
@@ -73,6 +78,7 @@ def test_zone_edges_sideways():
     assert monitor_with(outside).filter(AHEAD, 0.0).action is Action.NONE
 
 
+@pytest.mark.unit
 def test_zones_point_the_way_the_robot_drives():
     behind = wall_at(-0.5)
     assert monitor_with(behind).filter(AHEAD, 0.0).action is Action.NONE
@@ -80,6 +86,7 @@ def test_zones_point_the_way_the_robot_drives():
     assert backing.action is Action.STOP and backing.command == (0.0, 0.0)
 
 
+@pytest.mark.unit
 def test_zones_grow_with_speed():
     # a wall 0.9 m ahead: stop zone 0.8 m at 1 m/s, 1.0 m at 2 m/s
     assert monitor_with(wall_at(0.9)).filter(AHEAD, 0.0).action is Action.SLOWDOWN
@@ -88,6 +95,7 @@ def test_zones_grow_with_speed():
     assert monitor.zone_length(0.3, -2.0) == pytest.approx(1.0)
 
 
+@pytest.mark.unit
 def test_turning_on_the_spot_is_never_stopped():
     monitor = monitor_with(wall_at(0.2))
     step = monitor.filter(WheelSpeeds(-1.0, 1.0), 0.0)
@@ -95,6 +103,7 @@ def test_turning_on_the_spot_is_never_stopped():
                                                         (-1.0, 1.0))
 
 
+@pytest.mark.unit
 def test_an_action_holds_until_its_zone_has_been_clear_for_release_time():
     monitor = monitor_with(wall_at(0.5))
     assert monitor.filter(AHEAD, 0.0).action is Action.STOP
@@ -113,6 +122,7 @@ def test_an_action_holds_until_its_zone_has_been_clear_for_release_time():
     assert monitor.stops == 2  # the first one, and this one
 
 
+@pytest.mark.unit
 def test_a_slowdown_holds_and_then_releases():
     monitor = monitor_with(wall_at(1.0))
     assert monitor.filter(AHEAD, 0.0).action is Action.SLOWDOWN
@@ -121,6 +131,7 @@ def test_a_slowdown_holds_and_then_releases():
     assert monitor.filter(AHEAD, 0.6).action is Action.NONE
 
 
+@pytest.mark.unit
 def test_backing_away_is_allowed_while_the_stop_ahead_holds():
     monitor = monitor_with(wall_at(0.5))
     assert monitor.filter(AHEAD, 0.0).action is Action.STOP
@@ -129,6 +140,7 @@ def test_backing_away_is_allowed_while_the_stop_ahead_holds():
     assert monitor.filter(AHEAD, 0.2).action is Action.STOP  # ahead is still held
 
 
+@pytest.mark.unit
 def test_release_drops_the_held_action_for_a_new_plan():
     monitor = monitor_with(wall_at(0.5))
     monitor.filter(AHEAD, 0.0)
@@ -140,6 +152,7 @@ def test_release_drops_the_held_action_for_a_new_plan():
     assert monitor.filter(AHEAD, 0.25).action is Action.STOP
 
 
+@pytest.mark.unit
 def test_no_scan_or_a_stale_scan_stops_the_robot_without_counting_a_stop():
     monitor = CollisionMonitor()
     step = monitor.filter(AHEAD, 0.0)
@@ -150,6 +163,7 @@ def test_no_scan_or_a_stale_scan_stops_the_robot_without_counting_a_stop():
     assert monitor.stops == 0
 
 
+@pytest.mark.unit
 def test_stops_are_counted_once_each_and_turning_in_between_does_not_end_one():
     monitor = monitor_with(wall_at(0.5))
     monitor.filter(AHEAD, 0.0)
@@ -163,6 +177,7 @@ def test_stops_are_counted_once_each_and_turning_in_between_does_not_end_one():
     assert monitor.stops == 2
 
 
+@pytest.mark.unit
 def test_scan_points_keeps_only_measurements():
     ranges = [1.0, np.inf, -np.inf, np.nan, 0.05, 11.0, 2.0, 10.0]
     points = scan_points(ranges, angle_min=0.0, angle_increment=math.pi / 2, range_min=0.12,
@@ -181,11 +196,13 @@ def test_scan_points_keeps_only_measurements():
     ({'scan_timeout': 0.0}, 'scan_timeout must be > 0'),
     ({'release_time': math.nan}, 'release_time must be a finite number >= 0'),
 ])
+@pytest.mark.unit
 def test_bad_parameters_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         CollisionMonitorParams(**kwargs)
 
 
+@pytest.mark.unit
 def test_bad_input_is_refused():
     monitor = CollisionMonitor()
     with pytest.raises(ValueError, match='command and time must be finite'):
@@ -194,6 +211,7 @@ def test_bad_input_is_refused():
         monitor.scan_received(np.zeros((0, 2)), math.inf)
 
 
+@pytest.mark.slow
 def test_core_imports_without_rclpy():
     code = "import sys; sys.modules['rclpy'] = None\nimport wmr_control.collision_monitor\n"
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

@@ -8,6 +8,8 @@ import pytest
 
 from wmr_sim.command_timeout import CommandTimeout
 
+pytestmark = pytest.mark.unit
+
 STOP = (0.0, 0.0)
 
 

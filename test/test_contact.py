@@ -27,6 +27,7 @@ ONE_CELL[5, 5] = True
     ((5.3, 5.9), 0.0, (5.3, 5.9)),  # inside
     ((6.0, 5.2), 0.0, (6.0, 5.2)),  # on its edge
 ])
+@pytest.mark.unit
 def test_point_to_square_distances(point, distance, nearest):
     found = distance_to_cells(*point, ONE_CELL, 1.0, (0.0, 0.0), reach=5.0)
     assert found.distance == pytest.approx(distance)
@@ -34,6 +35,7 @@ def test_point_to_square_distances(point, distance, nearest):
     assert found.point == pytest.approx(nearest)
 
 
+@pytest.mark.unit
 def test_cells_beyond_reach_and_outside_the_map_are_not_found():
     assert distance_to_cells(0.5, 5.5, ONE_CELL, 1.0, (0.0, 0.0), reach=4.4).distance == math.inf
     assert distance_to_cells(0.5, 5.5, ONE_CELL, 1.0, (0.0, 0.0), reach=4.5).distance == \
@@ -41,6 +43,7 @@ def test_cells_beyond_reach_and_outside_the_map_are_not_found():
     assert distance_to_cells(-30.0, 5.5, ONE_CELL, 1.0, (0.0, 0.0), reach=2.0).cell is None
 
 
+@pytest.mark.unit
 def test_resolution_and_origin_scale_the_distances():
     # the same cell at 0.25 m resolution with origin (-1, 2): [0.25, 0.5] x [3.25, 3.5]
     found = distance_to_cells(0.25 - 0.1, 3.5 + 0.2, ONE_CELL, 0.25, (-1.0, 2.0), reach=1.0)
@@ -48,6 +51,7 @@ def test_resolution_and_origin_scale_the_distances():
     assert found.point == pytest.approx((0.25, 3.5))
 
 
+@pytest.mark.unit
 def test_distances_match_shapely_on_a_random_map():
     rng = np.random.default_rng(4)
     blocked = rng.random((30, 40)) < 0.05
@@ -63,6 +67,7 @@ def test_distances_match_shapely_on_a_random_map():
         assert found.distance == pytest.approx(expected, abs=1e-12)
 
 
+@pytest.mark.unit
 def test_disc_distances():
     discs = np.array([[10.0, 10.0, 1.0], [0.0, 0.0, 0.5]])
     # 1.5 from the first centre (0.5 outside it); 5 from the second (4.5 outside)
@@ -72,6 +77,7 @@ def test_disc_distances():
     np.testing.assert_allclose(distance_to_discs(0.1, 0.0, discs[1:]), [-0.4])  # inside
 
 
+@pytest.mark.unit
 def test_clearances_subtract_the_robot_radius():
     detector = ContactDetector(ONE_CELL, 1.0, robot_radius=0.3, reach=3.0)
     static, dynamic = detector.clearances(3.5, 5.5, np.array([[3.5, 8.0, 1.0]]))
@@ -81,6 +87,7 @@ def test_clearances_subtract_the_robot_radius():
     assert static == math.inf and dynamic.shape == (0,)  # nothing within reach
 
 
+@pytest.mark.unit
 def test_the_robot_disc_touches_a_corner_only_within_its_radius():
     detector = ContactDetector(ONE_CELL, 1.0, robot_radius=0.3)
     # off the top-right corner (6, 6) by (0.25, 0.25): 0.354 m > 0.3 m, though the robot's
@@ -97,6 +104,7 @@ def test_the_robot_disc_touches_a_corner_only_within_its_radius():
     assert 'touches map cell (5, 5) at (6.000, 6.000) m' in contact.describe()
 
 
+@pytest.mark.unit
 def test_a_contact_is_counted_once_from_its_start_to_its_end():
     empty = np.zeros((4, 4), dtype=bool)
     detector = ContactDetector(empty, 1.0, origin=(100.0, 100.0), robot_radius=0.3)
@@ -120,6 +128,7 @@ def test_a_contact_is_counted_once_from_its_start_to_its_end():
     assert first.clearance == pytest.approx(1.2 - 1.0 - 0.3)
 
 
+@pytest.mark.unit
 def test_touching_two_things_at_once_records_both():
     detector = ContactDetector(ONE_CELL, 1.0, robot_radius=0.3)
     begun = detector.update(2.0, 4.8, 5.5, np.array([[4.0, 5.5, 0.6]]), indices=[3])
@@ -127,6 +136,7 @@ def test_touching_two_things_at_once_records_both():
     assert detector.count == 2
 
 
+@pytest.mark.unit
 def test_bad_input_is_refused():
     with pytest.raises(ValueError, match='robot_radius must be a finite number > 0'):
         ContactDetector(ONE_CELL, 1.0, robot_radius=0.0)
@@ -139,6 +149,7 @@ def test_bad_input_is_refused():
         detector.update(0.0, 1.0, 1.0, np.array([[0.0, 0.0, 1.0]]), indices=[1, 2])
 
 
+@pytest.mark.slow
 def test_core_imports_without_rclpy():
     code = "import sys; sys.modules['rclpy'] = None\nimport wmr_sim.contact\n"
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 DASK = Path(sys.executable).with_name('dask')
 SCRIPTS = REPO / 'scripts'

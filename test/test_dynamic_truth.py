@@ -1,4 +1,4 @@
-"""test/dynamic_truth.py, the independent checker for the dynamic graph tests, on
+"""test/support/dynamic_truth.py, the independent checker for the dynamic graph tests, on
 tracks whose closest approaches are worked out by hand."""
 
 from __future__ import annotations
@@ -8,7 +8,9 @@ import textwrap
 
 import numpy as np
 import pytest
-from dynamic_truth import clearances, read_obstacles
+from support.dynamic_truth import clearances, read_obstacles
+
+pytestmark = pytest.mark.unit
 
 
 @pytest.fixture

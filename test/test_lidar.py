@@ -72,6 +72,7 @@ def crafted_map():
 
 @pytest.mark.parametrize('pose', [(0.4, 0.3, 0.0), (1.1, 1.6, 2.0), (3.75, 0.7, -1.2),
                                   (-1.2, 3.7, 0.7), (2.05, 1.4, math.pi), (3.03, 2.01, 0.0)])
+@pytest.mark.unit
 def test_ranges_match_shapely_on_a_crafted_map(pose):
     # (poses off the grid's vertices: a beam through a vertex exactly is a tie that shapely's
     # rounding decides either way; test_raytrace checks those cases by hand)
@@ -87,6 +88,7 @@ def test_ranges_match_shapely_on_a_crafted_map(pose):
         assert np.isinf(ranges).sum() > 5  # beams leaving through the gap see nothing
 
 
+@pytest.mark.unit
 def test_ranges_with_discs_match_shapely():
     blocked, resolution, origin = crafted_map()
     discs = np.array([[1.5, 3.0, 0.4], [2.5, 0.5, 0.25], [0.2, 1.5, 0.3]])
@@ -100,6 +102,7 @@ def test_ranges_with_discs_match_shapely():
         np.testing.assert_allclose(ranges, expected, atol=1e-9)
 
 
+@pytest.mark.unit
 def test_exact_ranges_at_known_poses():
     # 1 m cells, 20 x 10 map; a wall filling column 15 (x in [15, 16], y in [0, 10])
     blocked = np.zeros((10, 20), dtype=bool)
@@ -119,6 +122,7 @@ def test_exact_ranges_at_known_poses():
     assert ranges[90] == pytest.approx(12.5)
 
 
+@pytest.mark.unit
 def test_beams_grazing_a_corner():
     # 1 m cells; the square [5, 6] x [4, 5] has its top-left corner at (5, 5). From (2, 2)
     # facing 45 degrees, beam 180 passes through that corner exactly (touching: a hit at
@@ -133,6 +137,7 @@ def test_beams_grazing_a_corner():
         assert ranges[180] == pytest.approx(expected, abs=1e-5), offset
 
 
+@pytest.mark.unit
 def test_max_range_returns_are_inf_and_range_max_itself_is_a_measurement():
     blocked = np.zeros((10, 20), dtype=bool)
     blocked[:, 15] = True
@@ -144,6 +149,7 @@ def test_max_range_returns_are_inf_and_range_max_itself_is_a_measurement():
     assert np.all(np.isfinite(values)) and values.max() <= 10.0  # noise keeps it a measurement
 
 
+@pytest.mark.unit
 def test_a_robot_in_empty_space_sees_nothing_and_one_inside_an_obstacle_sees_minus_inf():
     empty = Lidar(np.zeros((30, 30), dtype=bool), 0.5, (0.0, 0.0))
     assert np.all(empty.scan((7.3, 7.1, 0.4)) == math.inf)
@@ -158,6 +164,7 @@ def test_a_robot_in_empty_space_sees_nothing_and_one_inside_an_obstacle_sees_min
     assert ranges[0] == math.inf
 
 
+@pytest.mark.unit
 def test_disc_ranges_in_closed_form():
     lidar = Lidar(np.zeros((4, 4), dtype=bool), 1.0, (100.0, 100.0), EXACT)  # map far away
     disc = np.array([[5.0, 0.0, 1.0]])
@@ -181,6 +188,7 @@ def test_disc_ranges_in_closed_form():
     assert ranges[180] == pytest.approx(6.5)
 
 
+@pytest.mark.unit
 def test_noise_statistics_and_seed_reproducibility():
     blocked = np.zeros((40, 40), dtype=bool)
     blocked[:, 30] = True  # face at x = 7.5 m (0.25 m cells)
@@ -209,6 +217,7 @@ def test_noise_statistics_and_seed_reproducibility():
         assert not np.array_equal(a[np.isfinite(a)], c[np.isfinite(c)])
 
 
+@pytest.mark.unit
 def test_laserscan_fields():
     params = LidarParams()
     assert (params.beams, params.range_min, params.range_max, params.noise_std) == \
@@ -229,11 +238,13 @@ def test_laserscan_fields():
     ({'beams': 720}, 'cover more than 2 pi'),
     ({'update_rate': 0.0}, 'update_rate must be > 0'),
 ])
+@pytest.mark.unit
 def test_bad_parameters_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         LidarParams(**kwargs)
 
 
+@pytest.mark.unit
 def test_bad_grids_and_poses_are_refused():
     with pytest.raises(ValueError, match='non-empty 2-D grid'):
         Lidar(np.zeros((0, 3), dtype=bool), 1.0)
@@ -244,6 +255,7 @@ def test_bad_grids_and_poses_are_refused():
                   np.zeros(1), 10.0)
 
 
+@pytest.mark.slow
 def test_core_imports_without_rclpy():
     code = "import sys; sys.modules['rclpy'] = None\nimport wmr_sim.lidar\n"
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

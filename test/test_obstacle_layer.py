@@ -65,6 +65,7 @@ LONG = ObstacleLayerParams(obstacle_max_range=20.0, raytrace_max_range=20.0,
                            footprint_clearing=False)
 
 
+@pytest.mark.unit
 def test_marks_are_the_cells_of_the_echoes_off_obstacles():
     static = walled_map()
     layer = ObstacleLayer(static, RESOLUTION, ORIGIN, LONG)
@@ -90,6 +91,7 @@ def test_marks_are_the_cells_of_the_echoes_off_obstacles():
     assert again.changed is None
 
 
+@pytest.mark.unit
 def test_an_obstacle_seen_then_gone_is_cleared_where_the_beams_cross():
     static = walled_map()
     params = ObstacleLayerParams(obstacle_max_range=20.0, raytrace_max_range=3.0,
@@ -129,6 +131,7 @@ def test_an_obstacle_seen_then_gone_is_cleared_where_the_beams_cross():
     assert not remaining and not layer.overlay.any()  # seen from all round: all cleared
 
 
+@pytest.mark.unit
 def test_static_cells_are_never_cleared_or_marked():
     static = walled_map()
     static[20:23, 25] = True  # a post inside
@@ -146,6 +149,7 @@ def test_static_cells_are_never_cleared_or_marked():
     assert not update.overlay.any()
 
 
+@pytest.mark.unit
 def test_noise_off_a_wall_marks_the_free_cells_in_front_only_without_tolerance():
     static = walled_map()
     noisy = LidarParams(noise_std=0.01)
@@ -161,6 +165,7 @@ def test_noise_off_a_wall_marks_the_free_cells_in_front_only_without_tolerance()
         assert all(c[0] in (1, 38) or c[1] in (1, 38) for c in marked)
 
 
+@pytest.mark.unit
 def test_range_limits():
     static = walled_map()
     disc = np.array([[0.0, 0.0, 0.3]])
@@ -180,6 +185,7 @@ def test_range_limits():
     assert not layer.overlay.any()
 
 
+@pytest.mark.unit
 def test_returns_that_are_not_measurements_are_ignored():
     static = walled_map()
     layer = ObstacleLayer(static, RESOLUTION, ORIGIN, ObstacleLayerParams(inf_is_valid=False))
@@ -194,6 +200,7 @@ def test_returns_that_are_not_measurements_are_ignored():
         assert overlay_cells(update.overlay) == marked and update.changed is None, value
 
 
+@pytest.mark.unit
 def test_the_footprint_is_cleared():
     static = walled_map()
     layer = ObstacleLayer(static, RESOLUTION, ORIGIN, ObstacleLayerParams(robot_radius=0.3))
@@ -212,6 +219,7 @@ def test_the_footprint_is_cleared():
         assert (cell in overlay_cells(layer.overlay)) == (math.dist(centre, (3.7, 3.0)) > 0.3)
 
 
+@pytest.mark.unit
 def test_bounds_grow_inside_the_grid():
     bounds = CellBounds(2, 3, 5, 4)
     assert bounds.grown(3, width=7, height=6) == CellBounds(0, 0, 6, 5)
@@ -219,6 +227,7 @@ def test_bounds_grow_inside_the_grid():
     assert grid[bounds.slices].shape == (2, 4)
 
 
+@pytest.mark.unit
 def test_bad_input_is_refused():
     with pytest.raises(ValueError, match='obstacle_max_range must be a finite number >= 0'):
         ObstacleLayerParams(obstacle_max_range=-1.0)
@@ -231,6 +240,7 @@ def test_bad_input_is_refused():
         ObstacleLayer(np.zeros(5, dtype=bool), 1.0)
 
 
+@pytest.mark.unit
 def test_one_traversal_kernel_serves_the_lidar_and_the_layer():
     from wmr_planner import obstacle_layer, raytrace
     from wmr_sim import lidar
@@ -238,6 +248,7 @@ def test_one_traversal_kernel_serves_the_lidar_and_the_layer():
     assert lidar.cast_ray is raytrace.cast_ray is obstacle_layer.cast_ray
 
 
+@pytest.mark.slow
 def test_core_imports_without_rclpy():
     code = "import sys; sys.modules['rclpy'] = None\nimport wmr_planner.obstacle_layer\n"
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

@@ -50,6 +50,7 @@ def crossed_cells(segment: LineString, width=WIDTH, height=HEIGHT):
     return crossed
 
 
+@pytest.mark.unit
 def test_visited_cells_are_those_the_segment_crosses_in_order():
     rng = np.random.default_rng(3)
     free = np.zeros((HEIGHT, WIDTH), dtype=bool)
@@ -71,6 +72,7 @@ def test_visited_cells_are_those_the_segment_crosses_in_order():
     assert checked > 1000  # the rays did cross the grid
 
 
+@pytest.mark.unit
 def test_first_blocked_cell_matches_shapely():
     rng = np.random.default_rng(11)
     blocked = rng.random((HEIGHT, WIDTH)) < 0.15
@@ -96,6 +98,7 @@ def test_first_blocked_cell_matches_shapely():
     assert hits > 200
 
 
+@pytest.mark.unit
 def test_corner_crossing_and_grazing():
     # 1 m cells; the ray from (2, 2) at 45 degrees passes exactly through the grid corners
     blocked = np.zeros((8, 8), dtype=bool)
@@ -119,6 +122,7 @@ def test_corner_crossing_and_grazing():
     assert cells == [(2, 2), (3, 3), (4, 4)]
 
 
+@pytest.mark.unit
 def test_a_ray_along_a_grid_line_touches_both_sides():
     blocked = np.zeros((6, 10), dtype=bool)
     blocked[2, 5] = True  # [5, 6] x [2, 3]: its top edge is the line y = 3
@@ -130,6 +134,7 @@ def test_a_ray_along_a_grid_line_touches_both_sides():
     assert hit == pytest.approx(4.5) and last == (2, 5)
 
 
+@pytest.mark.unit
 def test_rays_from_outside_enter_the_grid_and_rays_that_miss_it_see_nothing():
     blocked = np.zeros((4, 4), dtype=bool)
     blocked[1, 2] = True  # [2, 3] x [1, 2]
@@ -142,6 +147,7 @@ def test_rays_from_outside_enter_the_grid_and_rays_that_miss_it_see_nothing():
     assert hit == math.inf  # too short to reach it
 
 
+@pytest.mark.unit
 def test_the_range_limit_is_inclusive_and_the_last_cell_is_the_one_beyond_an_edge():
     blocked = np.zeros((3, 10), dtype=bool)
     blocked[1, 6] = True  # face at x = 6
@@ -156,6 +162,7 @@ def test_the_range_limit_is_inclusive_and_the_last_cell_is_the_one_beyond_an_edg
     assert cells == [(8, 1), (7, 1), (6, 1), (5, 1)] and last == (5, 1)
 
 
+@pytest.mark.unit
 def test_the_buffer_bound_holds_for_the_worst_direction():
     free = np.zeros((400, 400), dtype=bool)  # 80 m square: the rays stay inside
     length = 30.0
@@ -171,6 +178,7 @@ def test_the_buffer_bound_holds_for_the_worst_direction():
         assert count == lines + 1 < len(buffer)
 
 
+@pytest.mark.slow
 def test_core_imports_without_rclpy():
     code = "import sys; sys.modules['rclpy'] = None\nimport wmr_planner.raytrace\n"
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

@@ -42,6 +42,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
                           timeout=120)
 
 
+@pytest.mark.unit
 def test_every_declared_key_is_in_the_verified_record():
     record = json.loads(RECORD.read_text())
     unverified = {key: sorted(users) for key, users in package_xml_keys().items()
@@ -51,6 +52,7 @@ def test_every_declared_key_is_in_the_verified_record():
         'scripts/check_rosdep_keys.py ROSDISTRO_DIR --write-record docs/rosdep-keys.json')
 
 
+@pytest.mark.unit
 def test_the_record_lists_only_keys_in_use_and_where_each_was_found():
     record = json.loads(RECORD.read_text())
     assert re.fullmatch(r'[0-9a-f]{40}', record['commit'])
@@ -62,6 +64,7 @@ def test_the_record_lists_only_keys_in_use_and_where_each_was_found():
         assert re.fullmatch(r'(apt|pip): \S.*', entry['installs']), key
 
 
+@pytest.mark.unit
 def test_keys_without_a_rosdep_definition_are_not_used():
     # found missing from rosdistro (issue 14): replaced by the pip keys that exist
     keys = package_xml_keys()
@@ -108,6 +111,7 @@ PYTHON_KEYS = """\
     """
 
 
+@pytest.mark.slow
 def test_script_finds_apt_pip_and_ros_keys_and_skips_workspace_packages(tmp_path):
     rosdistro = fake_rosdistro(tmp_path / 'rosdistro', PYTHON_KEYS)
     src = fake_workspace(tmp_path / 'ws', '<exec_depend>python3-numpy</exec_depend>'
@@ -129,6 +133,7 @@ def test_script_finds_apt_pip_and_ros_keys_and_skips_workspace_packages(tmp_path
     assert written['commit'] == 'unknown'  # not a git checkout
 
 
+@pytest.mark.slow
 def test_script_reports_missing_keys_and_keys_null_on_the_platform(tmp_path):
     rosdistro = fake_rosdistro(tmp_path / 'rosdistro', PYTHON_KEYS)
     src = fake_workspace(tmp_path / 'ws', '<exec_depend>python3-zstandard</exec_depend>'
@@ -150,6 +155,7 @@ def test_script_reports_missing_keys_and_keys_null_on_the_platform(tmp_path):
     (['{tmp}'], 'rosdep/base.yaml does not exist: not a rosdistro checkout'),
     (['{tmp}', '--os', 'ubuntu'], '--os must be OS:VERSION'),
 ])
+@pytest.mark.slow
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path, arguments, message):
     completed = run(*(a.format(tmp=tmp_path) for a in arguments))
     assert completed.returncode == 2
@@ -157,6 +163,7 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, arguments, message):
     assert 'Traceback' not in completed.stderr
 
 
+@pytest.mark.slow
 def test_readme_check_command_as_written(tmp_path):
     """The README's command, on a rosdistro-shaped directory holding exactly the recorded keys."""
     readme = (REPO_ROOT / 'README.md').read_text()
@@ -178,6 +185,7 @@ def test_readme_check_command_as_written(tmp_path):
 
 @pytest.mark.skipif(not os.environ.get('ROSDISTRO_DIR'),
                     reason='set ROSDISTRO_DIR to a ros/rosdistro checkout to check it live')
+@pytest.mark.unit
 def test_every_key_resolves_in_a_real_rosdistro_checkout():
     completed = run(os.environ['ROSDISTRO_DIR'])
     assert completed.returncode == 0, completed.stdout + completed.stderr

@@ -46,6 +46,7 @@ def example(tmp_path):
     return load_scenario(write(tmp_path, EXAMPLE))
 
 
+@pytest.mark.unit
 def test_the_issue_example_loads_with_its_defaults(example):
     assert len(example) == 2
     first, second = example.obstacles
@@ -54,6 +55,7 @@ def test_the_issue_example_loads_with_its_defaults(example):
     np.testing.assert_array_equal(second.path, [[0, 8, 14], [2, 8, 14], [16, 15, 8]])
 
 
+@pytest.mark.unit
 def test_centres_interpolate_and_hold(example):
     # second obstacle: held at (8, 14) until t = 2, then (7, -6) m over 14 s to (15, 8)
     cases = {
@@ -75,6 +77,7 @@ def test_centres_interpolate_and_hold(example):
     np.testing.assert_allclose(example.centres(times)[:, 1], list(cases.values()), atol=1e-12)
 
 
+@pytest.mark.unit
 def test_a_path_that_starts_late_is_held_at_its_first_point(tmp_path):
     scenario = load_scenario(write(tmp_path, 'obstacles:\n  - radius: 0.2\n'
                                              '    path: [[5, 1, 1], [7, 3, 1]]\n'))
@@ -83,6 +86,7 @@ def test_a_path_that_starts_late_is_held_at_its_first_point(tmp_path):
     np.testing.assert_allclose(scenario.obstacles[0].centre(6.5), (2.5, 1.0))
 
 
+@pytest.mark.unit
 def test_live_from_appear_until_vanish(example):
     assert list(example.live(0.0)) == [False, True]
     assert list(example.live(1.4999)) == [False, True]
@@ -96,6 +100,7 @@ def test_live_from_appear_until_vanish(example):
     assert example.live_indices(1.0).tolist() == [1]
 
 
+@pytest.mark.unit
 def test_track_covers_the_live_interval(tmp_path):
     scenario = load_scenario(write(tmp_path, textwrap.dedent("""\
         obstacles:
@@ -116,6 +121,7 @@ def test_track_covers_the_live_interval(tmp_path):
     np.testing.assert_allclose(scenario.track(1), [[2, 1, 1]])  # static, never vanishes
 
 
+@pytest.mark.unit
 def test_max_speed(tmp_path):
     scenario = load_scenario(write(tmp_path, textwrap.dedent("""\
         obstacles:
@@ -130,6 +136,7 @@ def test_max_speed(tmp_path):
     assert scenario.max_speed == pytest.approx(2.5)
 
 
+@pytest.mark.unit
 def test_an_empty_list_is_a_scenario_without_obstacles(tmp_path):
     for text in ('obstacles: []\n', 'obstacles:\n'):
         scenario = load_scenario(write(tmp_path, text))
@@ -138,6 +145,7 @@ def test_an_empty_list_is_a_scenario_without_obstacles(tmp_path):
         assert scenario.live_discs(3.0).shape == (0, 3)
 
 
+@pytest.mark.unit
 def test_dump_reads_back_to_the_same_scenario(example, tmp_path):
     text = dump_scenario(example, header='written by a test\nsecond line')
     assert text.startswith('# written by a test\n# second line\n')
@@ -212,6 +220,7 @@ ENTRY = 'obstacles:\n  - radius: 0.5\n    path: [[0, 1, 1]]\n'
     ('obstacles:\n  - radius: 1\n    path: [[3, 1, 1], [1, 2, 2]]\n',
      r'obstacles\[0\].path\[1\]: times must be strictly increasing, got t=1.0 after t=3.0'),
 ])
+@pytest.mark.unit
 def test_bad_files_are_refused_naming_file_entry_and_reason(tmp_path, text, match):
     path = write(tmp_path, text, 'bad.yaml')
     with pytest.raises(ScenarioError, match=rf"scenario '{path}'") as raised:
@@ -219,6 +228,7 @@ def test_bad_files_are_refused_naming_file_entry_and_reason(tmp_path, text, matc
     assert raised.match(match)
 
 
+@pytest.mark.unit
 def test_files_that_cannot_be_read_are_refused(tmp_path):
     missing = tmp_path / 'missing.yaml'
     with pytest.raises(ScenarioError, match=rf"scenario '{missing}': the file does not exist"):
@@ -231,6 +241,7 @@ def test_files_that_cannot_be_read_are_refused(tmp_path):
         load_scenario(binary)
 
 
+@pytest.mark.unit
 def test_oversized_files_are_refused_unread(tmp_path):
     path = write(tmp_path, ENTRY + '#' * 200 + '\n')
     with pytest.raises(ScenarioError, match=r"the file is 2\d\d bytes; at most 100 are read"):
@@ -238,6 +249,7 @@ def test_oversized_files_are_refused_unread(tmp_path):
     assert len(load_scenario(path)) == 1  # within the default limit
 
 
+@pytest.mark.unit
 def test_aliases_cannot_multiply_the_work(tmp_path):
     # one path of 1000 points named 300 times is 300 000 points from a small file
     points = ', '.join(f'[{t}, 0, 0]' for t in range(1000))
@@ -248,11 +260,13 @@ def test_aliases_cannot_multiply_the_work(tmp_path):
         load_scenario(write(tmp_path, text))
 
 
+@pytest.mark.unit
 def test_deep_nesting_is_refused(tmp_path):
     with pytest.raises(ScenarioError, match=r'nested too deeply|not valid YAML'):
         load_scenario(write(tmp_path, 'obstacles: ' + '[' * 20000 + ']' * 20000 + '\n'))
 
 
+@pytest.mark.unit
 def test_documents_parse_without_a_file():
     scenario = parse_scenario({'obstacles': [{'radius': 2, 'path': [[0, 1, 2]]}]}, 'inline')
     assert scenario.source == 'inline' and scenario.obstacles[0].radius == 2.0
@@ -260,11 +274,13 @@ def test_documents_parse_without_a_file():
         parse_scenario({'obstacles': [{'radius': -2, 'path': [[0, 1, 2]]}]}, 'inline')
 
 
+@pytest.mark.unit
 def test_queries_refuse_times_that_are_not_finite(example):
     with pytest.raises(ValueError, match='times must be finite'):
         example.centres(math.nan)
 
 
+@pytest.mark.slow
 def test_core_imports_without_rclpy():
     code = "import sys; sys.modules['rclpy'] = None\nimport wmr_sim.scenario\n"
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

@@ -76,6 +76,7 @@ def free_cells_joined(blocked, resolution, origin, discs, start, goal, clearance
     return a in graph and b in graph and nx.has_path(graph, a, b)
 
 
+@pytest.mark.unit
 def test_the_same_seed_gives_the_same_scenario_and_others_differ(tmp_path):
     first = generate(4).write(tmp_path / 'a')
     again = generate(4).write(tmp_path / 'b')
@@ -86,6 +87,7 @@ def test_the_same_seed_gives_the_same_scenario_and_others_differ(tmp_path):
     assert first['scenario'].read_text() != other['scenario'].read_text()
 
 
+@pytest.mark.unit
 def test_written_files_load_as_the_generated_map_and_scenario(scenarios, tmp_path):
     generated = scenarios[3]
     paths = generated.write(tmp_path)
@@ -100,6 +102,7 @@ def test_written_files_load_as_the_generated_map_and_scenario(scenarios, tmp_pat
     assert 'seed 3' in paths['scenario'].read_text().splitlines()[0]
 
 
+@pytest.mark.unit
 def test_twenty_seeds_each_hold_a_door_a_blocker_and_a_walker(scenarios):
     for seed, generated in scenarios.items():
         assert generated.roles == ('door', 'blocker', 'walker'), seed
@@ -114,6 +117,7 @@ def test_twenty_seeds_each_hold_a_door_a_blocker_and_a_walker(scenarios):
         assert LineString(walker.path[:, 1:]).crosses(route)  # from one side to the other
 
 
+@pytest.mark.unit
 def test_the_blocker_appears_with_room_to_stop(scenarios):
     # no robot from the start at <= 6 m/s (any path) is within 4 m of its edge at appear
     for seed, generated in scenarios.items():
@@ -125,6 +129,7 @@ def test_the_blocker_appears_with_room_to_stop(scenarios):
         assert reach < edge
 
 
+@pytest.mark.unit
 def test_the_walker_is_out_of_the_way_before_a_robot_on_the_route_gets_there(scenarios):
     # wherever a robot driving the route at <= 6 m/s can be at time t (arc length <= 6 t),
     # the walker is not within 0.3 + 0.3 m of it
@@ -138,6 +143,7 @@ def test_the_walker_is_out_of_the_way_before_a_robot_on_the_route_gets_there(sce
             assert not np.any(near & reachable), (seed, t)
 
 
+@pytest.mark.unit
 def test_start_and_goal_stay_joined_with_the_door_and_the_blocker_in_place(scenarios):
     for seed, generated in list(scenarios.items())[:6]:  # shapely + networkx are slow-ish
         door, blocker, _walker = generated.scenario.obstacles
@@ -146,6 +152,7 @@ def test_start_and_goal_stay_joined_with_the_door_and_the_blocker_in_place(scena
                                  generated.start, generated.goal, ROBOT_RADIUS), seed
 
 
+@pytest.mark.unit
 def test_obstacles_keep_clear_of_start_goal_and_boxes(scenarios):
     for seed, generated in scenarios.items():
         squares = shapely.union_all([shapely.box(*b) for b in generated.map.boxes])
@@ -157,6 +164,7 @@ def test_obstacles_keep_clear_of_start_goal_and_boxes(scenarios):
                     assert centre.distance(Point(end)) > obstacle.radius + ROBOT_RADIUS, seed
 
 
+@pytest.mark.unit
 def test_single_obstacles_by_hand():
     # a straight route of 70 m along the x axis, a robot at 6 m/s
     timer = RouteTimer(np.array([[0.0, 0.0], [70.0, 0.0]]), 6.0)
@@ -178,6 +186,7 @@ def test_single_obstacles_by_hand():
         walker_across_route(timer, 1.0, approach=1.0, depart=1.2)  # would end at -0.1 s
 
 
+@pytest.mark.unit
 def test_a_walker_that_would_start_before_zero_starts_part_way():
     timer = RouteTimer(np.array([[0.0, 0.0], [10.0, 0.0]]), 6.0)
     walker = walker_across_route(timer, 8.0, speed=0.5, approach=2.0, depart=3.0, side=-1)
@@ -202,6 +211,7 @@ def default_routes():
                     for name in ('aco', 'astar')]
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('name', ['blocker', 'walker', 'door'])
 def test_the_shipped_examples_load_and_are_what_the_generator_writes(name):
     # they are placed from today's default route: if the planner changes it, regenerate them
@@ -215,6 +225,7 @@ def test_the_shipped_examples_load_and_are_what_the_generator_writes(name):
         np.testing.assert_allclose(a.path, b.path, err_msg=regenerate)
 
 
+@pytest.mark.unit
 def test_the_shipped_blocker_and_door_stand_on_the_default_route_and_the_walker_crosses_it():
     _thesis, routes = default_routes()
     blocker = load_scenario(SHIPPED / 'blocker.yaml').obstacles[0]
@@ -228,6 +239,7 @@ def test_the_shipped_blocker_and_door_stand_on_the_default_route_and_the_walker_
     assert blocker.appear > 0.0 and walker.max_speed <= WALKER_MAX_SPEED + 1e-9  # rounding
 
 
+@pytest.mark.unit
 def test_the_shipped_door_is_the_only_way_until_it_opens():
     thesis, _routes = default_routes()
     door = load_scenario(SHIPPED / 'door.yaml')
@@ -237,6 +249,7 @@ def test_the_shipped_door_is_the_only_way_until_it_opens():
                                  thesis.goal, ROBOT_RADIUS) is joined, t
 
 
+@pytest.mark.slow
 def test_the_command_line_writes_files(tmp_path):
     done = subprocess.run([sys.executable, '-m', 'wmr_sim.scenario_gen', 'generate', '--seed',
                            '2', str(tmp_path / 'out')], capture_output=True, text=True)
@@ -246,6 +259,7 @@ def test_the_command_line_writes_files(tmp_path):
     assert load_scenario(tmp_path / 'out' / 'scenario.yaml').max_speed <= WALKER_MAX_SPEED + 1e-9
 
 
+@pytest.mark.unit
 def test_the_command_line_refuses_bad_arguments_in_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as raised:
         main(['generate', '--seed', 'x', str(tmp_path)])
@@ -257,6 +271,7 @@ def test_the_command_line_refuses_bad_arguments_in_one_line(tmp_path, capsys):
     assert 'cannot write' in error and len(error.strip().splitlines()) == 1
 
 
+@pytest.mark.unit
 def test_the_examples_readme_names_every_file():
     readme = (SHIPPED / 'README.md').read_text()
     for path in sorted(Path(SHIPPED).glob('*.yaml')):

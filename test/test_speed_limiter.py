@@ -8,6 +8,8 @@ import pytest
 
 from wmr_sim.speed_limiter import SpeedLimiter
 
+pytestmark = pytest.mark.unit
+
 
 def test_no_limit_passes_every_command_through():
     limiter = SpeedLimiter()

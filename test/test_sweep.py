@@ -24,6 +24,7 @@ sys.path.insert(0, str(REPO / 'scripts'))
 import sweep  # noqa: E402  (scripts/sweep.py)
 
 
+@pytest.mark.unit
 def test_draws_are_seeded_and_inside_the_stated_ranges():
     draws = [draw(7, k) for k in range(300)]
     assert draws[:5] == [draw(7, k) for k in range(5)]
@@ -50,6 +51,7 @@ def test_draws_are_seeded_and_inside_the_stated_ranges():
     assert abs(np.corrcoef(left, right)[0, 1]) < 0.2
 
 
+@pytest.mark.unit
 def test_a_nominal_sample_is_the_nominal_run():
     """ModelError() and no latency: the odometry-judged run equals run_goal's."""
     nominal = evaluate(EvalTask('f3mpi', LawSetting(), (10.0, 10.0)))
@@ -60,6 +62,7 @@ def test_a_nominal_sample_is_the_nominal_run():
     assert nominal['reach_time'] == pytest.approx(direct.reach_time)
 
 
+@pytest.mark.unit
 def test_latency_and_radius_error_change_the_run():
     error = ModelError(wheel_radius=(1.03, 0.97))
     nominal = evaluate(EvalTask('p', LawSetting(), (10.0, 10.0)))
@@ -78,6 +81,7 @@ def small_sweep(tmp_path_factory) -> dict:
     return json.loads(out.read_text())
 
 
+@pytest.mark.unit
 def test_sweep_writes_every_run_with_its_perturbation(small_sweep):
     runs = small_sweep['runs']
     keys = [(r['law'], r['sample'], r['target']) for r in runs]
@@ -95,6 +99,7 @@ def test_sweep_writes_every_run_with_its_perturbation(small_sweep):
         [r['perturbation'] for r in runs if r['law'] == 'f3m']
 
 
+@pytest.mark.unit
 def test_summary_is_recomputed_from_the_runs(small_sweep):
     for law in ('p', 'f3m'):
         mine = [r for r in small_sweep['runs'] if r['law'] == law]
@@ -107,6 +112,7 @@ def test_summary_is_recomputed_from_the_runs(small_sweep):
             assert row['reach_time_p95'] == pytest.approx(np.percentile(reached, 95))
 
 
+@pytest.mark.unit
 def test_sweep_with_tuned_runs_both_settings(tmp_path):
     tuned = {'laws': {'p': {'tuned': {'gains': {'kp': 3.0, 'ki': 0.0, 'kd': 0.0},
                                        'membership': None}}},
@@ -138,6 +144,7 @@ def test_sweep_with_tuned_runs_both_settings(tmp_path):
     (['--json', '/nonexistent-dir/s.json'], 'does not exist'),
     (['--workers', '-1'], '--workers: must be >= 0'),
 ])
+@pytest.mark.unit
 def test_bad_arguments_give_one_line_and_exit_2(args, message, capsys):
     try:
         code = sweep.main(args)
@@ -148,6 +155,7 @@ def test_bad_arguments_give_one_line_and_exit_2(args, message, capsys):
     assert err.count('\n') == 1 and message in err
 
 
+@pytest.mark.unit
 def test_a_file_that_is_not_a_tune_result_is_a_usage_error(tmp_path, capsys):
     bad = tmp_path / 'bad.json'
     bad.write_text('{"laws": {"pi": {}}}')
@@ -155,6 +163,7 @@ def test_a_file_that_is_not_a_tune_result_is_a_usage_error(tmp_path, capsys):
     assert 'no tuned setting for p' in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_sweep_help_lists_exit_codes():
     done = subprocess.run([sys.executable, str(REPO / 'scripts' / 'sweep.py'), '--help'],
                           capture_output=True, text=True, timeout=60)

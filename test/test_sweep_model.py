@@ -19,6 +19,8 @@ from wmr_sim.model_error import ModelError
 from wmr_sim.motor import armature_voltage
 from wmr_sim.params import THESIS_ROBOT
 
+pytestmark = pytest.mark.unit
+
 SECOND_ORDER = replace(THESIS_ROBOT, motor_model='second_order')
 
 

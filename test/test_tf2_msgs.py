@@ -40,17 +40,20 @@ def installed_hash(name: str) -> str:
     return hashes[f'tf2_msgs/msg/{name}']
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('name', sorted(UPSTREAM))
 def test_installed_type_hash_is_upstreams(name):
     assert installed_hash(name) == UPSTREAM[name]
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('name', sorted(UPSTREAM))
 def test_rosbags_jazzy_type_store_computes_the_same_hash(name):
     # rosbags hashes its own copy of the Jazzy definitions (REP 2011), independently of rosidl
     assert get_typestore(Stores.ROS2_JAZZY).hash_rihs01(f'tf2_msgs/msg/{name}') == UPSTREAM[name]
 
 
+@pytest.mark.unit
 def test_fields_and_constants_are_upstreams():
     from tf2_msgs.msg import TF2Error, TFMessage
 
@@ -65,6 +68,7 @@ def test_fields_and_constants_are_upstreams():
     assert TF2Error.TRANSFORM_ERROR == 6
 
 
+@pytest.mark.unit
 def test_a_tf_message_round_trips_and_rosbags_reads_its_bytes():
     from tf2_msgs.msg import TFMessage
 
@@ -81,6 +85,7 @@ def test_a_tf_message_round_trips_and_rosbags_reads_its_bytes():
     assert decoded.transforms[0].transform.rotation.w == 0.8
 
 
+@pytest.mark.unit
 def test_a_publisher_offers_upstreams_hash_on_the_graph(ros_probe):
     from tf2_msgs.msg import TFMessage
 
@@ -90,6 +95,7 @@ def test_a_publisher_offers_upstreams_hash_on_the_graph(ros_probe):
     assert str(endpoint.topic_type_hash) == TF_MESSAGE_HASH
 
 
+@pytest.mark.unit
 def test_a_bag_records_upstreams_hash(tmp_path):
     import yaml
 
@@ -123,6 +129,7 @@ def ament_prefix(root: Path, *packages: str) -> Path:
     return root
 
 
+@pytest.mark.slow
 def test_an_underlay_with_tf2_msgs_makes_colcon_skip_the_stand_in(tmp_path):
     venv = ament_prefix(tmp_path / 'venv', 'geometry_msgs')
     ros = ament_prefix(tmp_path / 'opt_ros_jazzy', 'geometry_msgs', 'tf2_msgs')
@@ -132,6 +139,7 @@ def test_an_underlay_with_tf2_msgs_makes_colcon_skip_the_stand_in(tmp_path):
         '--packages-skip tf2_msgs'
 
 
+@pytest.mark.slow
 def test_the_workspaces_own_install_is_not_an_underlay(tmp_path):
     # after a build, install/tf2_msgs is on AMENT_PREFIX_PATH: it must not skip itself
     own = REPO_ROOT / 'install' / 'tf2_msgs'
@@ -140,12 +148,14 @@ def test_the_workspaces_own_install_is_not_an_underlay(tmp_path):
     assert underlay_skips([own, ament_prefix(tmp_path / 'venv', 'rclpy')], 'tf2_msgs') == ''
 
 
+@pytest.mark.unit
 def test_the_makefile_passes_the_skips_to_colcon():
     makefile = (REPO_ROOT / 'Makefile').read_text()
     assert re.search(r'colcon build .*\\\n\s+\$\$\(scripts/underlay_skips\.sh tf2_msgs\)',
                      makefile)
 
 
+@pytest.mark.slow
 def test_the_stand_in_refuses_to_shadow_an_installed_tf2_msgs(tmp_path):
     """A plain `colcon build` on a ROS install stops with the way out instead of overlaying it."""
     import shutil

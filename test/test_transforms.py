@@ -12,6 +12,7 @@ from wmr_sim.report import yaw_from_quaternion
 from wmr_sim.transforms import Transform, identity_transform, pose_transform, yaw_quaternion
 
 
+@pytest.mark.unit
 def test_quarter_turn_by_hand():
     # yaw pi/2: q = (0, 0, sin(pi/4), cos(pi/4)) = (0, 0, 0.7071..., 0.7071...)
     transform = pose_transform((1.0, 2.0, math.pi / 2))
@@ -21,6 +22,7 @@ def test_quarter_turn_by_hand():
 
 @pytest.mark.parametrize('pose', [(0.0, 0.0, 0.0), (3.0, -1.5, 0.7), (-2.0, 4.0, -2.9),
                                   (10.0, 10.0, math.pi)])
+@pytest.mark.unit
 def test_a_point_on_the_robot_lands_where_the_pose_puts_it(pose):
     # REP-105: a point p in base_link is R p + t in odom; 1 m ahead of the robot is
     # (x + cos(theta), y + sin(theta)) by hand; scipy applies the quaternion independently
@@ -32,6 +34,7 @@ def test_a_point_on_the_robot_lands_where_the_pose_puts_it(pose):
     assert math.isclose(np.linalg.norm(transform.rotation), 1.0)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('yaw', np.linspace(-math.pi + 1e-9, math.pi, 9))
 def test_yaw_round_trips_through_the_quaternion(yaw):
     assert float(yaw_from_quaternion(*yaw_quaternion(yaw))) == pytest.approx(yaw, abs=1e-12)
@@ -39,6 +42,7 @@ def test_yaw_round_trips_through_the_quaternion(yaw):
         pytest.approx(yaw, abs=1e-12)
 
 
+@pytest.mark.unit
 def test_frames_follow_the_parameters_and_map_to_odom_is_the_identity():
     assert pose_transform((0.0, 0.0, 0.0), 'r1/odom', 'r1/base_link').parent_frame == 'r1/odom'
     identity = identity_transform()
@@ -47,6 +51,7 @@ def test_frames_follow_the_parameters_and_map_to_odom_is_the_identity():
         pytest.approx([1.0, 2.0, 3.0])
 
 
+@pytest.mark.unit
 def test_bad_input_is_refused():
     with pytest.raises(ValueError, match='pose must be finite'):
         pose_transform((math.nan, 0.0, 0.0))
@@ -56,6 +61,7 @@ def test_bad_input_is_refused():
         identity_transform('', 'odom')
 
 
+@pytest.mark.slow
 def test_the_cores_import_without_rclpy():
     import subprocess
     import sys

@@ -49,6 +49,7 @@ def small_run(tmp_path_factory) -> dict:
     return json.loads(out.read_text())
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('law', ['pid', 'f3m', 'f3mpi'])
 def test_small_budget_beats_the_thesis_setting_on_held_out_goals(small_run, law):
     entry = small_run['laws'][law]
@@ -69,6 +70,7 @@ def test_small_budget_beats_the_thesis_setting_on_held_out_goals(small_run, law)
     assert len(entry['history']) == 11  # the thesis's setting, then 2 generations of 5
 
 
+@pytest.mark.unit
 def test_held_out_thesis_rows_are_the_thesis_setting(small_run):
     """The 'thesis' column is run_goal with the thesis's gains and evenly spaced terms."""
     run = run_goal('f3mpi', (30.0, 10.0), duration=30.0, settle=0.5)
@@ -76,6 +78,7 @@ def test_held_out_thesis_rows_are_the_thesis_setting(small_run):
     assert reported['reach_time'] == pytest.approx(run.metrics.reach_time, abs=1e-9)
 
 
+@pytest.mark.unit
 def test_training_and_held_out_goals_are_seeded_and_apart():
     assert training_targets(5) == training_targets(5)
     assert training_targets(5) != training_targets(6)
@@ -88,6 +91,7 @@ def test_training_and_held_out_goals_are_seeded_and_apart():
         assert 4.99 <= distance <= 65.01 and abs(bearing) <= 1.0 + 1e-3
 
 
+@pytest.mark.unit
 def test_tuning_is_deterministic_for_a_seed(small_run, tmp_path):
     again = tmp_path / 'again.json'
     assert tune.main(['--laws', 'pid,f3m,f3mpi', '--seed', '3', *SMALL, '--json', str(again)]) == 0
@@ -98,6 +102,7 @@ def test_tuning_is_deterministic_for_a_seed(small_run, tmp_path):
         small_run['laws']['pid']['tuned']
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('law', LAW_NAMES)
 def test_the_search_starts_from_the_thesis_setting(law):
     """x0 decodes to the thesis's 30x10y gains and to wmr's evenly spaced terms."""
@@ -114,6 +119,7 @@ def test_the_search_starts_from_the_thesis_setting(law):
     assert space.dimension == len(space.names) == len(space.low) == len(space.high)
 
 
+@pytest.mark.unit
 def test_tuned_membership_functions_match_scikit_fuzzy():
     """A decoded F5M set (moved peaks, heading shoulders inside +-1 rad) against skfuzzy."""
     space = ParameterSpace('f5m')
@@ -146,6 +152,7 @@ def test_tuned_membership_functions_match_scikit_fuzzy():
     assert sum(peaks) == pytest.approx(2.5)
 
 
+@pytest.mark.unit
 def test_peaks_from_gaps_and_partitions():
     assert peaks_from_gaps([1.0, 1.0, 2.0]) == pytest.approx((0.0, 0.25, 0.5, 1.0))
     part = MembershipFunctions.partition((0.0, 0.3, 1.0), (0.0, 0.5, 1.0), (0.0, 0.9, 1.0))
@@ -168,6 +175,7 @@ def _result(t, x, y, theta, v_left, v_right):
                      angle_right=zeros)
 
 
+@pytest.mark.unit
 def test_objective_terms_on_a_constructed_run():
     """A straight run along x to (1, 0) that goes 0.3 m past, wheels speeding up linearly."""
     t = np.arange(0.0, 2.001, 0.001)
@@ -195,18 +203,21 @@ def test_objective_terms_on_a_constructed_run():
     assert missed['reach_time'] is None and missed['objective'] > 20.0
 
 
+@pytest.mark.unit
 def test_reference_acceleration_is_a_standing_start_through_the_lag():
     """6 m/s through tau = 1.25 ms, sampled every 1 ms: 6 (1 - exp(-0.8)) / 1 ms."""
     assert reference_acceleration() == pytest.approx(6.0 * (1.0 - math.exp(-0.8)) / 1e-3,
                                                      rel=1e-9)
 
 
+@pytest.mark.unit
 def test_reference_energy_is_steady_full_speed():
     """Two motors at 6 m/s: V = 60 / 0.05 = 1200 V, i = (1200 - 1.28 * 60) / 11.2 A."""
     power = 1200.0 * (1200.0 - 1.28 * 60.0) / 11.2
     assert reference_energy(12.0) == pytest.approx(2.0 * power * 2.0)
 
 
+@pytest.mark.unit
 def test_pareto_front_matches_brute_force():
     rng = np.random.default_rng(1)
     points = [tuple(p) for p in rng.uniform(0.0, 1.0, (200, 2))]
@@ -232,6 +243,7 @@ def _script(*args: str) -> subprocess.CompletedProcess:
     (['--json', '/nonexistent-dir/x.json'], 'does not exist'),
     (['--scheduler', 'localhost:8786'], 'must look like tcp://HOST:PORT'),
 ])
+@pytest.mark.unit
 def test_bad_arguments_give_one_line_and_exit_2(args, message, capsys):
     with pytest.raises(SystemExit) as stop:
         tune.main(args)
@@ -240,6 +252,7 @@ def test_bad_arguments_give_one_line_and_exit_2(args, message, capsys):
     assert err.count('\n') == 1 and message in err
 
 
+@pytest.mark.slow
 def test_bad_argument_from_the_shell_has_no_traceback_and_help_lists_exit_codes():
     done = _script('--laws', 'nosuch')
     assert done.returncode == 2
@@ -248,6 +261,7 @@ def test_bad_argument_from_the_shell_has_no_traceback_and_help_lists_exit_codes(
     assert 'exit codes:' in help_text and '2  bad arguments' in help_text
 
 
+@pytest.mark.slow
 def test_tuning_and_sweep_cores_import_without_rclpy_or_dask():
     code = ("import sys; sys.modules['rclpy'] = None; sys.modules['distributed'] = None\n"
             "import wmr_control.membership, wmr_control.objective, wmr_control.tuning\n"

@@ -31,6 +31,8 @@ from wmr_control.thesis_fit import (
 )
 from wmr_control.waypoints import FollowerConfig
 
+pytestmark = pytest.mark.unit
+
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / 'scripts'))
 import tune  # noqa: E402  (scripts/tune.py)

@@ -53,6 +53,7 @@ def _run(command: list[str], cwd: Path) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_small_commands_run_as_written(tmp_path):
     for script, needle in (('scripts/tune.py', '--json tuned.json'),
                            ('scripts/sweep.py', '--tuned tuned.json')):
@@ -77,6 +78,7 @@ def sweep() -> dict:
     return json.loads((DATA / 'sweep.json').read_text())
 
 
+@pytest.mark.unit
 def test_committed_tuning_is_what_the_full_command_asks(tuned):
     command = _command('scripts/tune.py', 'data/tuning/tuned.json')
     assert _option(command, '--laws') == 'all' and list(tuned['laws']) == list(LAW_NAMES)
@@ -94,6 +96,7 @@ def test_committed_tuning_is_what_the_full_command_asks(tuned):
 
 @pytest.mark.parametrize('law, target', [('pid', '60x20y'), ('f7m', '10x10y'),
                                          ('f5mpid', 'test1')])
+@pytest.mark.unit
 def test_committed_held_out_rows_simulate_again(tuned, law, target):
     goal = next(tuple(t['goal']) for t in tuned['held_out_targets'] if t['name'] == target)
     entry = tuned['laws'][law]
@@ -102,6 +105,7 @@ def test_committed_held_out_rows_simulate_again(tuned, law, target):
         assert again == entry['held_out'][which][target]
 
 
+@pytest.mark.unit
 def test_committed_sweep_is_what_the_full_command_asks(sweep):
     command = _command('scripts/sweep.py', 'data/tuning/sweep.json')
     assert sweep['samples'] == int(_option(command, '--samples'))
@@ -116,6 +120,7 @@ def test_committed_sweep_is_what_the_full_command_asks(sweep):
         assert row == summary(mine)[law]
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('index', [0, 777, 2345])
 def test_committed_sweep_runs_simulate_again(sweep, tuned, index):
     run = sweep['runs'][index]
@@ -148,6 +153,7 @@ def _close(text: str, value, digits: int) -> bool:
     return text != '-' and abs(float(text.rstrip(' %')) - value) <= 0.51 * 10 ** -digits
 
 
+@pytest.mark.unit
 def test_reach_time_table_is_the_committed_json(tuned):
     table = _table('| law | 10x10y 4.6')
     assert list(table) == list(LAW_NAMES)
@@ -161,6 +167,7 @@ def test_reach_time_table_is_the_committed_json(tuned):
             assert _close(bound, held['tuned'][target]['bound_ratio'], 2)
 
 
+@pytest.mark.unit
 def test_terms_table_is_the_committed_json(tuned):
     table = _table('| law | objective thesis')
     assert list(table) == list(LAW_NAMES)
@@ -183,6 +190,7 @@ def test_terms_table_is_the_committed_json(tuned):
             assert _close(text, value, d), (law, text, value)
 
 
+@pytest.mark.unit
 def test_robustness_table_is_the_committed_json(sweep):
     table = _table('| law | success thesis')
     assert list(table) == list(LAW_NAMES)
@@ -196,6 +204,7 @@ def test_robustness_table_is_the_committed_json(sweep):
             assert _close(text, value, d), (law, text, value)
 
 
+@pytest.mark.slow
 def test_plot_command_writes_both_figures(tmp_path):
     command = _command('scripts/plot_tuning.py', '--out')
     out = tmp_path / 'images'
@@ -209,6 +218,7 @@ def test_plot_command_writes_both_figures(tmp_path):
         assert (REPO / 'docs' / 'images' / name).exists()
 
 
+@pytest.mark.unit
 def test_thesis_fit_file_is_what_its_command_asks():
     command = _command('scripts/tune.py', '--fit-thesis')
     fit = json.loads((DATA / 'thesis_fit.json').read_text())
@@ -219,6 +229,7 @@ def test_thesis_fit_file_is_what_its_command_asks():
     assert ('no F3M set of that shape matched' in SECTION) == (not match)
 
 
+@pytest.mark.slow
 def test_bad_plot_inputs_exit_2(tmp_path):
     done = subprocess.run([sys.executable, str(REPO / 'scripts' / 'plot_tuning.py'),
                            '--tuned', str(tmp_path / 'none.json'), '--out', str(tmp_path)],

@@ -129,6 +129,7 @@ def test_plan_path_contract_matches_nav2_codes() -> None:
         assert response[field] == kind
 
 
+@pytest.mark.unit
 def test_navigate_to_pose_contract_follows_nav2() -> None:
     from wmr_msgs.action import NavigateToPose
 
@@ -154,6 +155,7 @@ def test_navigate_to_pose_contract_follows_nav2() -> None:
     assert len(set(ours.values())) == len(ours) and all(9010 <= v < 9100 for v in ours.values())
 
 
+@pytest.mark.unit
 def test_navigate_to_pose_hashes_agree_with_rosbags() -> None:
     """rosidl's RIHS01 of the goal, result and feedback, recomputed by rosbags (REP 2011)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -170,6 +172,7 @@ def test_navigate_to_pose_hashes_agree_with_rosbags() -> None:
         assert store.hash_rihs01(type_name) == installed[type_name], part
 
 
+@pytest.mark.unit
 def test_navigate_to_pose_goal_feedback_and_result_through_rclpy_action(ros_probe) -> None:
     """The generated action type works with rclpy.action: goal, feedback and result arrive."""
     from rclpy.action import ActionClient, ActionServer
@@ -271,6 +274,7 @@ def _imported_top_level_names(*directories: Path) -> set[str]:
     names: set[str] = set()
     local: set[str] = {directory.name for directory in directories}
     for directory in directories:
+        local.update(path.name for path in directory.rglob('*') if path.is_dir())  # test/support
         for source in directory.rglob('*.py'):
             local.add(source.stem)
             for node in ast.walk(ast.parse(source.read_text())):
@@ -301,6 +305,7 @@ def test_package_xml_declares_every_import(package: str) -> None:
     assert needed - declared == set(), f'{package}/package.xml lacks {sorted(needed - declared)}'
 
 
+@pytest.mark.unit
 def test_test_bench_and_script_imports_are_declared_or_documented_pip_only() -> None:
     """What the tests, benchmarks and scripts import is some package's dependency.
 
@@ -319,12 +324,14 @@ def test_test_bench_and_script_imports_are_declared_or_documented_pip_only() -> 
         assert distribution in xmls and distribution in README, distribution
 
 
+@pytest.mark.unit
 def test_no_package_declares_a_key_known_not_to_exist() -> None:
     # the keys issue 14 found missing from ros/rosdistro; their replacements are in ROSDEP_KEYS
     xmls = '\n'.join(p.read_text() for p in (REPO_ROOT / 'src').glob('*/package.xml'))
     assert not {'python3-zstandard', 'python3-control', 'mcap'} & _declared(xmls)
 
 
+@pytest.mark.unit
 def test_license_file_is_the_apache_license_every_package_declares() -> None:
     text = (REPO_ROOT / 'LICENSE').read_text()
     assert text.split()[:5] == ['Apache', 'License', 'Version', '2.0,', 'January']
@@ -344,6 +351,7 @@ def _git_identities() -> set[tuple[str, str]]:
     return {tuple(line.split('\t')) for line in log.stdout.splitlines() if '\t' in line}
 
 
+@pytest.mark.slow
 def test_package_metadata_names_a_real_maintainer_and_one_version() -> None:
     identities = _git_identities()
     versions = set()

@@ -1,5 +1,5 @@
 """Independent ground truth for dynamic-environment tests: how close recorded robot positions
-came to a scenario's obstacles. A helper for test modules (``from dynamic_truth import ...``,
+came to a scenario's obstacles. A helper for test modules (``from support.dynamic_truth import ...``,
 as ``conftest`` is imported), not a test module itself.
 
 Written apart from the code it checks: it reads the scenario YAML itself (no
