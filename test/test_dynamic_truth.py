@@ -8,6 +8,7 @@ import textwrap
 
 import numpy as np
 import pytest
+
 from support.dynamic_truth import clearances, read_obstacles
 
 pytestmark = pytest.mark.unit

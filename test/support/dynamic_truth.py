@@ -1,6 +1,6 @@
 """Independent ground truth for dynamic-environment tests: how close recorded robot positions
-came to a scenario's obstacles. A helper for test modules (``from support.dynamic_truth import ...``,
-as ``conftest`` is imported), not a test module itself.
+came to a scenario's obstacles. A helper for test modules (``from support.dynamic_truth import
+...``), not a test module itself.
 
 Written apart from the code it checks: it reads the scenario YAML itself (no
 ``wmr_sim.scenario``), interpolates each obstacle's track with ``numpy.interp`` and measures
