@@ -103,7 +103,8 @@ def test_controller_state_fields() -> None:
         'header': 'std_msgs/Header', 'law': 'string',
         'distance_error': 'double', 'heading_error': 'double',
         'left_command': 'double', 'right_command': 'double',
-        'waypoint_index': 'uint32', 'waypoint_count': 'uint32', 'goal_reached': 'boolean'}
+        'waypoint_index': 'uint32', 'waypoint_count': 'uint32', 'goal_reached': 'boolean',
+        'plan_stamp': 'builtin_interfaces/Time'}
 
 
 @pytest.mark.unit
@@ -151,7 +152,7 @@ def test_navigate_to_pose_contract_follows_nav2() -> None:
     assert {k: codes[k] for k in nav2} == nav2
     ours = {k: v for k, v in codes.items() if k not in nav2}
     assert set(ours) == {'INVALID_GOAL', 'INVALID_LAW', 'INVALID_PLANNER', 'NO_VALID_PATH',
-                         'PLANNER_UNAVAILABLE', 'CONTROLLER_FAILED'}
+                         'PLANNER_UNAVAILABLE', 'CONTROLLER_FAILED', 'PREEMPTED'}
     assert len(set(ours.values())) == len(ours) and all(9010 <= v < 9100 for v in ours.values())
 
 

@@ -10,3 +10,5 @@ float64 right_command    # [m/s] commanded right wheel rim speed
 uint32 waypoint_index    # index of the active waypoint in the current plan (0-based)
 uint32 waypoint_count    # number of waypoints in the current plan (0: no goal)
 bool goal_reached        # true once the final waypoint is within goal_tolerance; wheels are stopped
+builtin_interfaces/Time plan_stamp  # header stamp of the plan (Path or goal) last taken, an empty
+                                    # Path's too, so a client knows which plan the state is about
