@@ -104,8 +104,13 @@ def run_node(make_node: Callable[[], Node], *, name: str, args: list[str] | None
 
 
 def log_matches(node: Node, topic: str) -> PublisherEventCallbacks:
-    """Event callbacks for ``node``'s ``topic`` publisher that log its match report."""
+    """Event callbacks for ``node``'s ``topic`` publisher that log its match report.
+
+    The report names the topic as the publisher resolves it (namespace and remapping applied:
+    ``odom`` of a node in ``/r1`` reports ``/r1/odom``).
+    """
     logger = node.get_logger()
+    topic = node.resolve_topic_name(topic)
 
     def matched(status: Any) -> None:
         logger.info(match_report(topic, status.current_count))

@@ -92,15 +92,17 @@ class MotorNode(Node):
             values['command_wait'])
         self.joint = f'{self.side}_wheel_joint'
 
-        # /wheel_cmd is created before /clock: when both are waiting, the executor takes the
+        # Topic names are relative (``__ns`` moves them); /clock is absolute, like the time
+        # source's subscription, and is remapped with it (``-r /clock:=/r1/clock``).
+        # wheel_cmd is created before /clock: when both are waiting, the executor takes the
         # commands first, so a command already delivered is never skipped by the tick.
         # Depth 100 (not 10): a scripted sequence may arrive as a burst of future commands.
-        self.cmd_sub = self.create_subscription(WheelSpeeds, '/wheel_cmd', self.cmd_callback,
+        self.cmd_sub = self.create_subscription(WheelSpeeds, 'wheel_cmd', self.cmd_callback,
                                                 QoSProfile(depth=100,
                                                            reliability=ReliabilityPolicy.RELIABLE))
         self.clock_sub = self.create_subscription(Clock, '/clock', self.clock_callback,
                                                   QoSProfile(depth=10))
-        self.joint_pub = self.create_publisher(JointState, '/joint_states', QoSProfile(depth=10))
+        self.joint_pub = self.create_publisher(JointState, 'joint_states', QoSProfile(depth=10))
         self.wait_timer = self.create_timer(0.05, self.wait_timer_callback,
                                             clock=RosClock(clock_type=ClockType.STEADY_TIME))
         ticker = self.ticker
