@@ -18,10 +18,11 @@ from typing import Any
 from wmr_common.geometry import MAX_COORDINATE
 from wmr_common.parameters import ParameterSpec, ParameterTable
 from wmr_sim.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
+from wmr_sim.cmd_vel import ChannelLimits
 from wmr_sim.params import CLOCK_PERIOD, MOTOR_MODELS, PHYSICS_STEP, THESIS_ROBOT, RobotParams
 
 __all__ = ['MOTOR_PARAMETERS', 'RECORD_PARAMETERS', 'REPLAY_PARAMETERS', 'ROBOT_PARAMETERS',
-           'ROBOT_SPECS']
+           'ROBOT_SPECS', 'channel_limits']
 
 
 def _robot(name: str, description: str, unit: str, low: float, high: float,
@@ -60,6 +61,17 @@ ROBOT_SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in (
 )}
 
 
+# diff_drive_controller's limits of its two channels; .inf is "no limit" (it writes NaN, which no
+# range admits) and every minimum is the negated maximum (its default for an unset minimum)
+_CHANNEL_SPECS = tuple(
+    ParameterSpec(f'{channel}.max_{kind}', math.inf, f'with cmd_vel_input: largest |{channel}| '
+                  f'{kind}, either direction (.inf: no limit)', unit, 0.0, math.inf,
+                  open_low=True, read_only=True)
+    for channel, units in (('linear.x', ('m/s', 'm/s^2', 'm/s^3')),
+                           ('angular.z', ('rad/s', 'rad/s^2', 'rad/s^3')))
+    for kind, unit in zip(('velocity', 'acceleration', 'jerk'), units))
+
+
 def _robot_params(values: Mapping[str, Any]) -> RobotParams:
     """The robot parameters of a node's values (ValueError with the field name if invalid)."""
     return RobotParams.from_mapping(values)
@@ -71,6 +83,32 @@ def _check_motor(values: Mapping[str, Any]) -> None:
     if tick % step:
         raise ValueError(f"clock_period ({values['clock_period']} s) must be a multiple of "
                          f"physics_step ({values['physics_step']} s)")
+
+
+def _is_frame_id(name: str) -> bool:
+    return bool(re.fullmatch(r'[A-Za-z_][\w/]*', name))
+
+
+def _check_robot(values: Mapping[str, Any]) -> None:
+    _robot_params(values)
+    for name in ('odom_frame_id', 'base_frame_id'):
+        if not _is_frame_id(values[name]):
+            raise ValueError(f'{name} must be a frame id (a letter or _, then letters, digits, '
+                             f'_ or /), got {values[name]!r}')
+    if values['map_frame_id'] and not _is_frame_id(values['map_frame_id']):
+        raise ValueError(f"map_frame_id must be a frame id or empty, got "
+                         f"{values['map_frame_id']!r}")
+    frames = [values['odom_frame_id'], values['base_frame_id']] + (
+        [values['map_frame_id']] if values['map_frame_id'] else [])
+    if len(set(frames)) < len(frames):
+        raise ValueError(f'map_frame_id, odom_frame_id and base_frame_id must differ, got '
+                         f'{frames}')
+
+
+def channel_limits(values: Mapping[str, Any], channel: str) -> ChannelLimits:
+    """The limits of cmd_vel channel ``channel`` ('linear.x' or 'angular.z') in ``values``."""
+    return ChannelLimits(*(values[f'{channel}.max_{kind}']
+                           for kind in ('velocity', 'acceleration', 'jerk')))
 
 
 MOTOR_PARAMETERS = ParameterTable('motor', (
@@ -106,7 +144,25 @@ ROBOT_PARAMETERS = ParameterTable('robot', (
                   'matched)'),
     ParameterSpec('motor_wait', 5.0, 'wall time to wait for both motors before warning (sim '
                   'time is held)', 's (wall)', 0.01, 3600.0),
-), validate=_robot_params)
+    # frames and TF, named as diff_drive_controller names them
+    ParameterSpec('odom_frame_id', 'odom', 'frame of /odom and parent of the odometry '
+                  'transform', read_only=True),
+    ParameterSpec('base_frame_id', 'base_link', "the robot's base frame, child of "
+                  'odom_frame_id', read_only=True),
+    ParameterSpec('enable_odom_tf', True, 'publish odom_frame_id -> base_frame_id on tf with '
+                  'every /odom (same stamp, same pose)'),
+    ParameterSpec('map_frame_id', 'map', 'publish map_frame_id -> odom_frame_id, the identity '
+                  '(map and odom coincide in the simulator), once on tf_static; empty: do not',
+                  read_only=True),
+    # cmd_vel in, as diff_drive_controller takes it
+    ParameterSpec('cmd_vel_input', False, 'take cmd_vel (geometry_msgs/TwistStamped) and '
+                  'command the motors on wheel_cmd, as diff_drive_controller does; false: the '
+                  'motors take wheel_cmd from the controller', read_only=True),
+    ParameterSpec('cmd_vel_timeout', 0.5, 'a twist older than this is ignored, and the base '
+                  'brakes once the twist in force is older', 's (sim)', 1e-3, 1e6,
+                  read_only=True),
+    *_CHANNEL_SPECS,
+), validate=_check_robot)
 
 
 def _is_topic_name(name: str) -> bool:
