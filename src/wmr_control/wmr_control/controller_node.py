@@ -1,10 +1,12 @@
 """Controller node: drives the robot to a goal or along a plan with one of the 15 laws.
 
-Subscribes ``/odom`` (nav_msgs/Odometry), ``/goal_pose`` (geometry_msgs/PoseStamped,
-frame ``odom`` or ``map``) and ``/waypoints`` (nav_msgs/Path, transient local, so a
-controller started after the planner still gets the plan). Publishes
-``/wheel_cmd`` (wmr_msgs/WheelSpeeds) and ``/controller/state``
-(wmr_msgs/ControllerState) every control step, on sim time.
+Subscribes ``odom`` (nav_msgs/Odometry), ``goal_pose`` (geometry_msgs/PoseStamped,
+frame ``odom`` or ``map``) and ``waypoints`` (nav_msgs/Path, transient local, so a
+controller started after the planner still gets the plan). Publishes, every control step
+on sim time, the command (``command_output``: ``wheel_cmd``, wmr_msgs/WheelSpeeds for the
+motors, or ``cmd_vel``, geometry_msgs/TwistStamped for a diff-drive base: v = (V_R + V_L) / 2,
+omega = (V_R - V_L) / L, eq. 3.3, 3.5) and ``controller/state`` (wmr_msgs/ControllerState,
+with the stamp of the plan it follows). Names are relative: ``-r __ns:=/r1`` moves them all.
 
 The node only converts messages and parameters; the control is
 ``wmr_control.waypoints.WaypointFollower`` (the same core the batch simulator and the
@@ -28,7 +30,7 @@ import math
 import sys
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -43,6 +45,7 @@ from wmr_control.parameters import CONTROLLER_PARAMETERS, follower_config, pid_g
 from wmr_control.step_scheduler import StepScheduler
 from wmr_control.waypoints import FollowerStep, WaypointFollower
 from wmr_msgs.msg import ControllerState, WheelSpeeds
+from wmr_sim.kinematics import body_velocity
 
 ACCEPTED_FRAMES = ('odom', 'map')  # coincide in the simulator (docs/architecture.md)
 
@@ -63,24 +66,29 @@ class ControllerNode(Node):
                                          gains=pid_gains(values))
         warm_up()
         self._pose: tuple[float, float, float] | None = None
-        self._pending_plan: list[tuple[float, float]] | None = None
+        self._pending_plan: tuple[list[tuple[float, float]], Any] | None = None
+        self._plan_stamp = Time().to_msg()  # header stamp of the plan last taken
         self.scheduler = StepScheduler(self._period_ns(), values['odom_timeout'])
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.wheel_publisher = self.create_publisher(
-            WheelSpeeds, '/wheel_cmd', reliable,
-            event_callbacks=log_matches(self, '/wheel_cmd'))
+        self.cmd_vel = values['command_output'] == 'cmd_vel'
+        command_type, command_topic = ((TwistStamped, 'cmd_vel') if self.cmd_vel
+                                       else (WheelSpeeds, 'wheel_cmd'))
+        self.command_publisher = self.create_publisher(
+            command_type, command_topic, reliable,
+            event_callbacks=log_matches(self, command_topic))
         self.state_publisher = self.create_publisher(
-            ControllerState, '/controller/state', reliable,
-            event_callbacks=log_matches(self, '/controller/state'))
-        self.create_subscription(Odometry, '/odom', self.odom_callback, reliable)
-        self.create_subscription(PoseStamped, '/goal_pose', self.goal_callback, reliable)
-        self.create_subscription(Path, '/waypoints', self.waypoints_callback, latched)
+            ControllerState, 'controller/state', reliable,
+            event_callbacks=log_matches(self, 'controller/state'))
+        self.create_subscription(Odometry, 'odom', self.odom_callback, reliable)
+        self.create_subscription(PoseStamped, 'goal_pose', self.goal_callback, reliable)
+        self.create_subscription(Path, 'waypoints', self.waypoints_callback, latched)
         self.timer = self.create_timer(1.0 / values['control_rate'], self.timer_callback)
         self.get_logger().info(f'controller ready: law {self.follower.law_name}, '
-                               f'{values["control_rate"]:g} Hz')
+                               f'{values["control_rate"]:g} Hz, commands on '
+                               f'{self.command_publisher.topic_name}')
 
     # ------------------------------------------------------------------ parameters
 
@@ -121,8 +129,8 @@ class ControllerNode(Node):
         self.scheduler.odometry(stamp)
         self._pose = (position.x, position.y, theta)
         if self._pending_plan is not None:
-            plan, self._pending_plan = self._pending_plan, None
-            self._set_plan(plan)
+            (plan, stamp), self._pending_plan = self._pending_plan, None
+            self._set_plan(plan, stamp)
         self._run_due_steps()
 
     def _plan_frame_ok(self, frame_id: str, what: str) -> bool:
@@ -142,7 +150,7 @@ class ControllerNode(Node):
                                       'the current plan continues')
             return
         self.get_logger().info(f'new goal ({point[0]:.3f}, {point[1]:.3f}) m')
-        self._set_plan([point])
+        self._set_plan([point], message.header.stamp)
 
     def waypoints_callback(self, message: Path) -> None:
         if not self._plan_frame_ok(message.header.frame_id, 'waypoints'):
@@ -160,12 +168,13 @@ class ControllerNode(Node):
                                    f'({plan[-1][0]:.3f}, {plan[-1][1]:.3f}) m')
         else:
             self.get_logger().info('empty plan: stopping')
-        self._set_plan(plan)
+        self._set_plan(plan, message.header.stamp)
 
-    def _set_plan(self, plan: list[tuple[float, float]]) -> None:
+    def _set_plan(self, plan: list[tuple[float, float]], stamp: Any) -> None:
         if self._pose is None and plan:
-            self._pending_plan = plan  # set once the first odometry gives the start
+            self._pending_plan = (plan, stamp)  # set once the first odometry gives the start
             return
+        self._plan_stamp = stamp
         try:
             self.follower.set_plan(plan, self._pose or (0.0, 0.0, 0.0))
         except ValueError as error:  # the checks above should make this unreachable
@@ -201,21 +210,27 @@ class ControllerNode(Node):
 
     def _publish(self, step: FollowerStep, now: Time) -> None:
         stamp = now.to_msg()
-        command = WheelSpeeds()
+        left, right = float(step.command.left), float(step.command.right)
+        if self.cmd_vel:
+            command = TwistStamped()
+            linear, angular = body_velocity(left, right, self.parameters['wheel_separation'])
+            command.twist.linear.x, command.twist.angular.z = float(linear), float(angular)
+        else:
+            command = WheelSpeeds(left=left, right=right)
         command.header.stamp = stamp
         command.header.frame_id = 'base_link'
-        command.left, command.right = float(step.command.left), float(step.command.right)
-        self.wheel_publisher.publish(command)
+        self.command_publisher.publish(command)
         state = ControllerState()
         state.header.stamp = stamp
         state.header.frame_id = 'base_link'
         state.law = self.follower.law_name
         state.distance_error = float(step.distance_error)
         state.heading_error = float(step.heading_error)
-        state.left_command, state.right_command = command.left, command.right
+        state.left_command, state.right_command = left, right
         state.waypoint_index = int(step.waypoint_index)
         state.waypoint_count = int(step.waypoint_count)
         state.goal_reached = bool(step.goal_reached)
+        state.plan_stamp = self._plan_stamp
         self.state_publisher.publish(state)
 
 

@@ -17,8 +17,12 @@ from wmr_common.parameters import ParameterSpec, ParameterTable
 from wmr_control.laws import LAW_NAMES
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig
+from wmr_sim.params import THESIS_ROBOT
 
-__all__ = ['CONTROLLER_PARAMETERS', 'follower_config', 'pid_gains']
+__all__ = ['COMMAND_OUTPUTS', 'CONTROLLER_PARAMETERS', 'follower_config', 'pid_gains']
+
+# what the controller publishes: the motors' wheel speeds, or a body twist for a diff-drive base
+COMMAND_OUTPUTS = ('wheel_cmd', 'cmd_vel')
 
 _FOLLOWER = FollowerConfig()  # the core's defaults are the node's defaults
 _ANGLE = (1e-3, math.pi)  # [rad] range of the governor thresholds
@@ -97,4 +101,11 @@ CONTROLLER_PARAMETERS = ParameterTable('controller', (
     ParameterSpec('pid.derivative_filter', PidGains(kp=0.0).derivative_filter,
                   'time constant of the derivative low-pass (with pid.use_thesis_gains false; '
                   'the thesis gains keep this default)', 's', 0.0, 10.0),
+    ParameterSpec('command_output', 'wheel_cmd', 'wheel_cmd: wmr_msgs/WheelSpeeds for the '
+                  'motors; cmd_vel: geometry_msgs/TwistStamped for a diff-drive base (v = (V_R '
+                  '+ V_L) / 2, omega = (V_R - V_L) / wheel_separation)', choices=COMMAND_OUTPUTS,
+                  read_only=True),
+    ParameterSpec('wheel_separation', THESIS_ROBOT.wheel_separation, 'distance between the '
+                  "wheels, L of eq. 3.3: turns the law's wheel speeds into cmd_vel's angular.z",
+                  'm', 1e-3, 100.0, read_only=True),
 ), validate=_check)
