@@ -13,6 +13,13 @@ runner leaves no orphan nodes behind.
 
 ``lease_domain`` hands the tests and benchmarks a ROS_DOMAIN_ID of their own (a flock'ed file
 per domain), so graphs started at the same time on one machine never see each other.
+
+A graph can run in a namespace (``NodeGraph(..., namespace='/r1')``): every node it starts gets
+``-r __ns:=/r1``, so its relative topics and services (``odom``, ``plan_path``, ...) become
+``/r1/odom``, ``/r1/plan_path``. The sim clock is the exception: rclpy's time source reads the
+absolute ``/clock``, and two simulators in one domain would both publish it, so a namespaced
+graph also remaps ``/clock`` to ``<namespace>/clock`` in every node (``clock_topic``; pass
+``'/clock'`` to share the domain's clock instead).
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from __future__ import annotations
 import ctypes
 import fcntl
 import os
+import re
 import signal
 import subprocess
 import time
@@ -38,7 +46,9 @@ __all__ = [
     'executable_path',
     'graph_environment',
     'lease_domain',
+    'namespaced',
     'ros_arguments',
+    'validate_namespace',
 ]
 
 _PR_SET_PDEATHSIG = 1
@@ -99,18 +109,48 @@ def lease_domain(order: Iterable[int] = LEASED_DOMAINS) -> tuple[int, IO[str]]:
     raise RuntimeError(f'no free ROS_DOMAIN_ID: every lock in {DOMAIN_LOCK_DIRECTORY} is held')
 
 
+_NAME_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def validate_namespace(namespace: str) -> str:
+    """``namespace`` if it is a ROS namespace (absolute, tokens of letters, digits and _, not
+    starting with a digit); ``''`` and ``'/'`` are the root, returned as ``''``.
+
+    Raises:
+        ValueError: not a namespace, with the reason.
+    """
+    if namespace in ('', '/'):
+        return ''
+    if not namespace.startswith('/'):
+        raise ValueError(f'namespace {namespace!r} must start with /')
+    tokens = namespace[1:].split('/')
+    bad = [token for token in tokens if not _NAME_TOKEN.fullmatch(token)]
+    if bad:
+        raise ValueError(f'namespace {namespace!r}: {bad[0]!r} is not a name token (letters, '
+                         'digits and _, not starting with a digit)')
+    return namespace
+
+
+def namespaced(namespace: str, name: str) -> str:
+    """The absolute name of relative ``name`` in ``namespace`` ('' is the root)."""
+    return f'{validate_namespace(namespace)}/{name.lstrip("/")}'
+
+
 def ros_arguments(name: str | None = None,
                   parameters: Mapping[str, Any] | None = None,
                   params_file: str | os.PathLike[str] | None = None,
-                  remappings: Mapping[str, str] | None = None) -> list[str]:
+                  remappings: Mapping[str, str] | None = None,
+                  namespace: str | None = None) -> list[str]:
     """Build the ``--ros-args ...`` tail of a node command line.
 
     Parameter values are written in YAML, as ``ros2 run ... -p name:=value`` expects,
-    so lists and booleans keep their types.
+    so lists and booleans keep their types. ``namespace`` becomes ``-r __ns:=<namespace>``.
     """
     args: list[str] = []
     if name:
         args += ['-r', f'__node:={name}']
+    if namespace:
+        args += ['-r', f'__ns:={validate_namespace(namespace)}']
     for source, target in (remappings or {}).items():
         args += ['-r', f'{source}:={target}']
     if params_file is not None:
@@ -204,12 +244,26 @@ class NodeGraph:
     """
 
     def __init__(self, log_dir: str | os.PathLike[str], domain_id: int | None = None,
-                 env: Mapping[str, str] | None = None) -> None:
+                 env: Mapping[str, str] | None = None, namespace: str = '',
+                 clock_topic: str | None = None) -> None:
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.domain_id = domain_id
         self.env = graph_environment(domain_id, env)
+        self.namespace = validate_namespace(namespace)
+        self.clock_topic = clock_topic or (namespaced(self.namespace, 'clock')
+                                           if self.namespace else '/clock')
+        if not self.clock_topic.startswith('/'):
+            raise ValueError(f'clock_topic {self.clock_topic!r} must be absolute')
         self.processes: list[NodeProcess] = []
+
+    def topic(self, name: str) -> str:
+        """The absolute name of a node's relative topic or service ``name`` in this graph."""
+        return namespaced(self.namespace, name)
+
+    def remappings(self) -> dict[str, str]:
+        """What every node of this graph is remapped with (the clock, when it has its own)."""
+        return {} if self.clock_topic == '/clock' else {'/clock': self.clock_topic}
 
     def start(self, package: str, executable: str, *,
               name: str | None = None,
@@ -219,9 +273,11 @@ class NodeGraph:
               extra_args: Sequence[str] = (),
               label: str | None = None,
               cwd: str | os.PathLike[str] | None = None) -> NodeProcess:
-        """Start ``package``/``executable`` with the given ROS arguments."""
+        """Start ``package``/``executable`` with the given ROS arguments, in the graph's
+        namespace and with its clock."""
         command = [os.fspath(executable_path(package, executable)), *extra_args,
-                   *ros_arguments(name, parameters, params_file, remappings)]
+                   *ros_arguments(name, parameters, params_file,
+                                  {**self.remappings(), **(remappings or {})}, self.namespace)]
         return self.start_command(command, label=label or name or executable, cwd=cwd)
 
     def start_command(self, command: Sequence[str], *, label: str,
