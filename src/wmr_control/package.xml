@@ -3,7 +3,7 @@
 <package format="3">
   <name>wmr_control</name>
   <version>0.2.0</version>
-  <description>Go-to-goal control of a differential-drive robot: the thesis's 15 P/PI/PID, fuzzy and hybrid laws behind one selectable controller node.</description>
+  <description>Go-to-goal control of a differential-drive robot: the thesis's 15 P/PI/PID, fuzzy and hybrid laws behind one selectable controller node, and a NavigateToPose navigator over it and the planner.</description>
   <maintainer email="maintainers@users.noreply.wmr.example">Wmr maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -15,6 +15,9 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <!-- the navigator's plan, waypoint and footprint markers -->
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <!-- tuning and sweeps (scripts/tune.py, scripts/sweep.py): the progress bar has a key; cma and

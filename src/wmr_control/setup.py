@@ -17,11 +17,13 @@ setup(
     zip_safe=True,
     maintainer='Wmr maintainers',
     maintainer_email='maintainers@users.noreply.wmr.example',
-    description='Go-to-goal controller node with the 15 selectable thesis control laws.',
+    description='Go-to-goal controller node with the 15 selectable thesis control laws, '
+                'and a NavigateToPose navigator over it and the planner.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'controller = wmr_control.controller_node:main',
+            'navigator = wmr_control.navigator_node:main',
         ],
     },
 )

@@ -1,7 +1,8 @@
-"""The controller node's parameters as data, and the core objects built from them (no rclpy).
+"""The controller's and navigator's parameters as data, and the core objects built from them.
 
-:data:`CONTROLLER_PARAMETERS` is the one table the node declares from (``ParameterBinder``), the
-docs are generated from (``scripts/parameter_tables.py``) and scripts check against. The
+No rclpy here. :data:`CONTROLLER_PARAMETERS` and :data:`NAVIGATOR_PARAMETERS` are the tables the
+nodes declare from (``ParameterBinder``), the docs are generated from
+(``scripts/parameter_tables.py``) and scripts check against. The
 defaults are the cores' own (``FollowerConfig()``, ``PidGains``), so a node, the batch
 simulator and the scripts start from the same tuning; :func:`follower_config` and
 :func:`pid_gains` turn a complete set of values into those cores' configuration.
@@ -17,9 +18,11 @@ from wmr_common.parameters import ParameterSpec, ParameterTable
 from wmr_control.laws import LAW_NAMES
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig
+from wmr_sim.contact import ROBOT_RADIUS
 from wmr_sim.params import THESIS_ROBOT
 
-__all__ = ['COMMAND_OUTPUTS', 'CONTROLLER_PARAMETERS', 'follower_config', 'pid_gains']
+__all__ = ['COMMAND_OUTPUTS', 'CONTROLLER_PARAMETERS', 'NAVIGATOR_PARAMETERS', 'follower_config',
+           'pid_gains']
 
 # what the controller publishes: the motors' wheel speeds, or a body twist for a diff-drive base
 COMMAND_OUTPUTS = ('wheel_cmd', 'cmd_vel')
@@ -109,3 +112,27 @@ CONTROLLER_PARAMETERS = ParameterTable('controller', (
                   "wheels, L of eq. 3.3: turns the law's wheel speeds into cmd_vel's angular.z",
                   'm', 1e-3, 100.0, read_only=True),
 ), validate=_check)
+
+
+NAVIGATOR_PARAMETERS = ParameterTable('navigator', (
+    ParameterSpec('planner_seed', 1, 'seed of every plan_path request (same seed, same plan)',
+                  '', 0, 2 ** 32 - 1),
+    ParameterSpec('planner_timeout', 30.0, 'longest wait for a plan_path answer; then '
+                  'PLANNER_UNAVAILABLE', 's (wall)', 0.1, 3600.0),
+    ParameterSpec('controller_timeout', 5.0, 'longest silence of controller/state while '
+                  'driving, and longest wait for the controller to take a plan; then '
+                  'CONTROLLER_FAILED', 's (wall)', 0.1, 3600.0),
+    ParameterSpec('odom_timeout', 10.0, 'longest wait for a first odom to plan from; then '
+                  'UNKNOWN', 's (wall)', 0.1, 3600.0),
+    ParameterSpec('time_limit', 0.0, 'a goal not reached within this much sim time since it '
+                  'was accepted ends as TIMEOUT; 0: no limit', 's (sim)', 0.0, 1e6),
+    ParameterSpec('goal_tolerance', 0.15, "succeeded: the controller reached its plan's end "
+                  "and the robot is this close to the goal (at least the controller's "
+                  'goal_tolerance)', 'm', 1e-3, 10.0),
+    ParameterSpec('feedback_rate', 10.0, 'feedback (and progress checks) per second',
+                  'Hz (wall)', 0.1, 100.0),
+    ParameterSpec('base_frame_id', 'base_link', 'frame of the footprint marker (it moves with '
+                  'the robot through tf)', read_only=True),
+    ParameterSpec('footprint_radius', ROBOT_RADIUS, "radius of the robot's disc drawn as its "
+                  'footprint (wmr_sim.contact)', 'm', 1e-3, 100.0),
+))
