@@ -2,23 +2,22 @@
 """The wmr mission: plan with ACO, drive the plan with a hybrid law, record, report.
 
 What ``make run`` runs. It starts the node graph as separate processes (``motor`` x2,
-``robot``, ``controller``, ``planner``, ``record``), waits until they are up, sets the
-controller's law, calls ``/plan_path`` (``send_waypoints: true``), lets the robot drive
-until ``/controller/state`` reports the goal reached (or the sim-time limit passes),
-closes the bag, writes the report, shuts the graph down and prints a summary.
+``robot``, ``controller``, ``planner``, ``navigator``, ``record``), waits until they are up,
+lets sim time run, asks ``plan_path`` for the reference plans of the summary, sends one
+NavigateToPose goal to the navigator (which plans, sets the law and drives), follows its
+feedback until it succeeds or fails, closes the bag, writes the report, shuts the graph down
+and prints a summary.
 
     python scripts/mission.py [--law f3mpi] [--planner aco] [--obstacles 5] [--seed 1]
                               [--map MAP.yaml] [--start X Y] [--goal X Y]
                               [--real-time-factor 4] [--time-limit 120] [--out DIR]
+                              [--namespace /r1] [--cmd-vel] [--no-plots]
 
 Output goes to ``runs/<timestamp>/`` (or ``--out``): ``summary.json``, ``bag/``,
-``plots/``, ``logs/`` (one log per node). Arguments are checked against the nodes' own
-parameter ranges (``wmr_sim.parameters``, the planner's table) before anything starts; a bad
-one is one line on stderr and exit 2. Exit status: 0 goal reached; 2 bad arguments;
-3 the controller rejected the law; 4 no plan (the planner's error code is printed);
-5 the goal was not reached in time, or the driven trajectory touched an obstacle; 6 a node
-died or the graph did not come up; 7 the bag could not be read for the report;
-130 interrupted.
+``plots/``, ``logs/`` (one log per node). Arguments are checked before anything starts: the
+law and planner against their names, the rest against the nodes' own parameter ranges
+(``wmr_sim.parameters``, the planner's and navigator's tables); a bad one is one line on
+stderr and exit 2. The exit statuses are :data:`EXIT_STATUSES` (also in ``--help``).
 """
 
 from __future__ import annotations
@@ -39,6 +38,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter, SetParametersResult
 from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.parameter import Parameter as ParameterSetting
 from rosgraph_msgs.msg import Clock
@@ -46,9 +46,13 @@ from rosgraph_msgs.msg import Clock
 from wmr_common.matching import latest_reports, unmatched
 from wmr_common.parameters import ParameterSpec
 from wmr_common.stamps import seconds
+from wmr_control.laws import LAW_NAMES
+from wmr_control.parameters import NAVIGATOR_PARAMETERS
+from wmr_msgs.action import NavigateToPose
 from wmr_msgs.msg import ControllerState
 from wmr_msgs.srv import PlanPath
-from wmr_sim.graph import NodeGraph
+from wmr_planner.planning import PLANNERS
+from wmr_sim.graph import NodeGraph, validate_namespace
 from wmr_sim.parameters import ROBOT_PARAMETERS
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -56,13 +60,40 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 EXIT_OK, EXIT_USAGE, EXIT_LAW, EXIT_PLAN, EXIT_TIMEOUT, EXIT_GRAPH, EXIT_REPORT = (
     0, 2, 3, 4, 5, 6, 7)
 EXIT_INTERRUPTED = 130
+EXIT_STATUSES = {
+    EXIT_OK: 'the goal was reached',
+    EXIT_USAGE: 'bad arguments (nothing was started)',
+    EXIT_LAW: 'the controller refused the law',
+    EXIT_PLAN: "no plan: the planner's code and reason (INVALID_GOAL, INVALID_PLANNER, "
+               'NO_VALID_PATH)',
+    EXIT_TIMEOUT: 'not reached within --time-limit, or the driven trajectory touched an '
+                  'obstacle',
+    EXIT_GRAPH: 'a node died, the graph did not come up, or the navigator failed otherwise',
+    EXIT_REPORT: 'the bag could not be read for the report',
+    EXIT_INTERRUPTED: 'interrupted (SIGINT, SIGTERM)',
+}
+# the navigator's result codes (wmr_msgs/action/NavigateToPose) -> the mission's exit status
+RESULT_STATUS = {NavigateToPose.Result.INVALID_LAW: EXIT_LAW,
+                 NavigateToPose.Result.INVALID_GOAL: EXIT_PLAN,
+                 NavigateToPose.Result.INVALID_PLANNER: EXIT_PLAN,
+                 NavigateToPose.Result.NO_VALID_PATH: EXIT_PLAN,
+                 NavigateToPose.Result.TIMEOUT: EXIT_TIMEOUT}
+RESULT_NAMES = {getattr(NavigateToPose.Result, name): name
+                for name in dir(NavigateToPose.Result)
+                if name.isupper() and isinstance(getattr(NavigateToPose.Result, name), int)}
+GOAL_SUCCEEDED = 4  # action_msgs/msg/GoalStatus.STATUS_SUCCEEDED
 
-# The publishers whose first messages the run needs and that nothing re-sends once sim time
-# runs: each must have matched every subscription of its topic before the robot is unpaused
-# (the motors' /joint_states are re-requested by the robot's repeated /clock, and the latched
-# /waypoints, /map and /plan reach late subscribers anyway).
-PUBLISHERS_THAT_MATTER = (('controller', '/wheel_cmd'), ('controller', '/controller/state'),
-                          ('robot', '/clock'), ('robot', '/odom'))
+
+def publishers_that_matter(cmd_vel: bool) -> tuple[tuple[str, str], ...]:
+    """(node, relative topic) of the publishers whose first messages the run needs and that
+    nothing re-sends once sim time runs: each must have matched every subscription of its
+    topic before the robot is unpaused (the motors' joint_states are re-requested by the
+    robot's repeated /clock, and the latched waypoints, map and plan reach late subscribers
+    anyway). ``clock`` stands for the graph's clock topic."""
+    command = (('controller', 'cmd_vel'), ('robot', 'wheel_cmd')) if cmd_vel else \
+        (('controller', 'wheel_cmd'),)
+    return (*command, ('controller', 'controller/state'), ('robot', 'clock'),
+            ('robot', 'odom'))
 
 
 class MissionError(Exception):
@@ -100,12 +131,21 @@ def check_against(option: str, node: str, spec: ParameterSpec, value: Any) -> st
     return None if reason is None else f"{option}: the {node}'s {reason}"
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults in the option help, the epilog (exit statuses) as written."""
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    planners = tuple(PLANNERS)
     parser = _Parser(
         description='Plan with ACO, drive with a hybrid law, record and report.',
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument('--law', default='f3mpi', help='control law (one of the 15 names)')
-    parser.add_argument('--planner', default='aco', help='planner_id: aco, aco_thesis or astar')
+        formatter_class=_HelpFormatter,
+        epilog='exit status:\n' + '\n'.join(f'  {code:<4}{meaning}'
+                                             for code, meaning in EXIT_STATUSES.items()))
+    parser.add_argument('--law', default='f3mpi', choices=LAW_NAMES, metavar='LAW',
+                        help=f"control law, one of: {' '.join(LAW_NAMES)}")
+    parser.add_argument('--planner', default='aco', choices=planners, metavar='PLANNER',
+                        help=f"planner_id, one of: {' '.join(planners)}")
     parser.add_argument('--obstacles', type=int, default=5,
                         help='circular obstacles in the thesis scenario (ignored with --map)')
     parser.add_argument('--seed', type=int, default=1,
@@ -121,6 +161,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument('--time-limit', type=float, default=120.0,
                         help='sim seconds allowed for driving before the mission fails')
     parser.add_argument('--out', metavar='DIR', help='output directory (default runs/<timestamp>)')
+    parser.add_argument('--namespace', default='', metavar='NS',
+                        help='run the robot in this namespace (e.g. /r1; its topics /r1/odom, '
+                             '... and its own clock /r1/clock), so that several can share a '
+                             'ROS domain; default %(default)r: the root namespace')
+    parser.add_argument('--cmd-vel', action='store_true',
+                        help='drive through cmd_vel (geometry_msgs/TwistStamped), as a real '
+                             'base is driven: the controller publishes it, the simulated '
+                             'robot turns it into wheel commands')
     parser.add_argument('--no-plots', action='store_true',
                         help='write summary.json but skip the PNG plots')
     args = parser.parse_args(argv)
@@ -141,6 +189,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error('--real-time-factor must be a positive number')
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         parser.error('--time-limit must be a positive number')
+    problem = check_against('--time-limit', 'navigator', NAVIGATOR_PARAMETERS['time_limit'],
+                            args.time_limit)
+    if problem is not None:
+        parser.error(problem)
+    try:
+        args.namespace = validate_namespace(args.namespace)
+    except ValueError as error:
+        parser.error(f'--namespace: {error}')
     if args.map is not None and not Path(args.map).is_file():
         parser.error(f'--map {args.map}: no such file')
     if args.out is not None:
@@ -198,11 +254,13 @@ def node_specs(args: argparse.Namespace, out: Path) -> list[dict[str, Any]]:
         planner.update(obstacles=args.obstacles, scenario_seed=args.seed)
     x, y = args.start
     goal_bearing = math.atan2(args.goal[1] - y, args.goal[0] - x)
+    record = {'output': str(out / 'bag')}
+    if args.namespace:  # this robot only: other robots may share the domain
+        record['exclude'] = f'^(?!{args.namespace}/)'
     return [
         # like `ros2 bag record` without --use-sim-time: log times are receive (wall) times;
-        # the report maps them to sim time through the recorded /clock
-        dict(package='wmr_sim', executable='record', name='record',
-             parameters={'output': str(out / 'bag')}),
+        # the report maps them to sim time through the recorded clock
+        dict(package='wmr_sim', executable='record', name='record', parameters=record),
         dict(package='wmr_sim', executable='motor', name='motor_left',
              parameters=dict(sim, side='left')),
         dict(package='wmr_sim', executable='motor', name='motor_right',
@@ -212,11 +270,25 @@ def node_specs(args: argparse.Namespace, out: Path) -> list[dict[str, Any]]:
                          'theta': goal_bearing if math.isfinite(goal_bearing) else 0.0,
                          'real_time_factor': args.real_time_factor,
                          # the pose at every 10 ms tick for the 100 Hz controller, as in
-                         # the batch simulator; sim time held until the plan is in place
-                         'publish_rate': 100.0, 'paused': True}),
-        dict(package='wmr_control', executable='controller', name='controller', parameters=sim),
+                         # the batch simulator; sim time held until every node is matched
+                         'publish_rate': 100.0, 'paused': True,
+                         'cmd_vel_input': args.cmd_vel}),
+        dict(package='wmr_control', executable='controller', name='controller',
+             parameters=dict(sim, command_output='cmd_vel' if args.cmd_vel else 'wheel_cmd')),
         dict(package='wmr_planner', executable='planner', name='planner', parameters=planner),
+        dict(package='wmr_control', executable='navigator', name='navigator',
+             parameters=dict(sim, planner_seed=args.seed, time_limit=args.time_limit)),
     ]
+
+
+def expected_subscribers(cmd_vel: bool) -> dict[str, int]:
+    """The fewest subscriptions (relative topic -> count) the run needs before sim time runs;
+    ``clock`` is the graph's clock topic."""
+    expected = {'clock': 6, 'odom': 4, 'wheel_cmd': 3, 'joint_states': 2, 'waypoints': 3,
+                'controller/state': 3}
+    if cmd_vel:
+        expected['cmd_vel'] = 2  # the robot and the recorder
+    return expected
 
 
 ERROR_NAMES = {getattr(PlanPath.Response, name): name for name in dir(PlanPath.Response)
@@ -232,56 +304,85 @@ class Plan:
 
 
 class MissionMonitor(Node):
-    """The mission runner's own node: calls the services and watches the run."""
+    """The mission runner's own node: calls the services, sends the goal, watches the run."""
 
-    def __init__(self, progress: Progress) -> None:
-        super().__init__('mission')
+    def __init__(self, progress: Progress, graph: NodeGraph) -> None:
+        super().__init__('mission', namespace=graph.namespace or '/')
         self.progress = progress
+        self.graph = graph
         self.sim_time: float | None = None
         self.state: ControllerState | None = None
-        self.create_subscription(Clock, '/clock', self.clock_callback, 10)
-        self.create_subscription(ControllerState, '/controller/state', self.state_callback, 10)
-        self.plan_client = self.create_client(PlanPath, '/plan_path')
-        self.parameter_client = self.create_client(SetParameters, '/controller/set_parameters')
-        self.robot_client = self.create_client(SetParameters, '/robot/set_parameters')
+        self.feedback: NavigateToPose.Feedback | None = None
+        self.watching = False  # a goal was sent: note when its plan is driven and reached
+        self.driving_since: float | None = None  # [s] sim time of the first state with a plan
+        self.reached_at: float | None = None  # [s] stamp of the first state with goal_reached
+        self.create_subscription(Clock, graph.clock_topic, self.clock_callback, 10)
+        self.create_subscription(ControllerState, 'controller/state', self.state_callback, 10)
+        self.plan_client = self.create_client(PlanPath, 'plan_path')
+        self.robot_client = self.create_client(SetParameters, 'robot/set_parameters')
+        self.navigator = ActionClient(self, NavigateToPose, 'navigate_to_pose')
+
+    def topic(self, name: str) -> str:
+        return self.graph.clock_topic if name == 'clock' else self.graph.topic(name)
 
     def clock_callback(self, message: Clock) -> None:
         self.sim_time = seconds(message.clock)
 
     def state_callback(self, message: ControllerState) -> None:
         self.state = message
+        if not self.watching:
+            return
+        if self.driving_since is None and message.waypoint_count > 0:
+            self.driving_since = seconds(message.header.stamp)
+            self.progress(f'driving: {message.waypoint_count} waypoints, law {message.law}')
+        elif (self.driving_since is not None and self.reached_at is None
+              and message.goal_reached):
+            self.reached_at = seconds(message.header.stamp)
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
             rclpy.spin_once(self, timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
 
-    @staticmethod
-    def check_alive(graph: NodeGraph) -> None:
-        for process in graph.dead():
+    def wait_for(self, future, timeout: float, what: str) -> Any:
+        """The result of an rclpy future, spinning; MissionError (exit 6) after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise MissionError(EXIT_GRAPH, f'{what}: no answer in {timeout:g} s')
+            rclpy.spin_once(self, timeout_sec=0.05)
+        return future.result()
+
+    def check_alive(self) -> None:
+        for process in self.graph.dead():
             tail = process.output().strip().splitlines()[-3:]
             raise MissionError(EXIT_GRAPH, f'node {process.label} exited with code '
                                            f'{process.returncode} (log {process.log_path}): '
                                            + ' | '.join(tail))
 
-    def wait_for_graph(self, graph: NodeGraph, timeout: float) -> None:
-        """Wait until every node is visible, /plan_path is served and /clock runs."""
+    def wait_for_graph(self, timeout: float) -> None:
+        """Wait until every node is visible, the services and the action are served and the
+        clock runs."""
         began = time.monotonic()
-        names = [process.label for process in graph.processes]
+        names = [process.label for process in self.graph.processes]
+        namespace = self.graph.namespace or '/'
         while True:
-            self.check_alive(graph)
-            visible = {name for name, _ns in self.get_node_names_and_namespaces()}
+            self.check_alive()
+            visible = {name for name, ns in self.get_node_names_and_namespaces()
+                       if ns == namespace}
             missing = [name for name in names if name not in visible]
             ready = (not missing and self.plan_client.service_is_ready()
-                     and self.parameter_client.service_is_ready()
-                     and self.robot_client.service_is_ready() and self.sim_time is not None)
+                     and self.robot_client.service_is_ready()
+                     and self.navigator.server_is_ready() and self.sim_time is not None)
             if ready:
-                self.progress(f'graph up: {len(names)} nodes as separate processes '
-                              f'({", ".join(f"{p.label} pid {p.pid}" for p in graph.processes)})')
+                pids = ', '.join(f'{p.label} pid {p.pid}' for p in self.graph.processes)
+                self.progress(f'graph up: {len(names)} nodes as separate processes ({pids})')
                 return
             if time.monotonic() - began > timeout:
                 what = (f'nodes {missing} not visible' if missing else
-                        '/clock not running' if self.sim_time is None else 'services not ready')
+                        'the clock is not running' if self.sim_time is None else
+                        'services or the navigator not ready')
                 raise MissionError(EXIT_GRAPH, f'graph did not come up in {timeout:g} s: {what}')
             self.spin_for(0.1)
 
@@ -314,20 +415,13 @@ class MissionMonitor(Node):
         request = SetParameters.Request(parameters=[parameter])
         return self.call(client, request, 30.0, f'setting {node} {parameter.name}').results[0]
 
-    def set_law(self, law: str) -> None:
-        """Set the controller's `law`; an unknown name fails with the controller's reason."""
-        result = self.set_parameter(self.parameter_client, 'controller',
-                                    ParameterSetting('law', value=law).to_parameter_msg())
-        if not result.successful:
-            raise MissionError(EXIT_LAW, f"the controller rejected law '{law}': {result.reason}")
-        self.progress(f'controller law set to {law}')
-
     def wait_for_subscribers(self, expected: dict[str, int], timeout: float) -> None:
         """Wait until each topic has at least the expected number of subscribers.
 
         The robot holds sim time until then, so no node misses the first messages of the run
         to discovery (volatile topics are not re-sent) and the recording starts at t = 0.
         """
+        expected = {self.topic(name): count for name, count in expected.items()}
         deadline = time.monotonic() + timeout
         while True:
             have = {topic: self.count_subscribers(topic) for topic in expected}
@@ -340,7 +434,7 @@ class MissionMonitor(Node):
                     f'{topic} {have}/{want}' for topic, (have, want) in short.items()))
             self.spin_for(0.05)
 
-    def wait_for_matches(self, graph: NodeGraph, timeout: float) -> None:
+    def wait_for_matches(self, publishers: tuple[tuple[str, str], ...], timeout: float) -> None:
         """Wait until each publisher that matters has matched every subscription of its topic.
 
         The graph can list a subscription before the publisher's writer has matched it (DDS
@@ -349,14 +443,15 @@ class MissionMonitor(Node):
         publisher knows: the nodes log a match report on every change
         (``wmr_common.matching``), read here from their logs.
         """
-        processes = {process.label: process for process in graph.processes}
+        processes = {process.label: process for process in self.graph.processes}
+        publishers = tuple((node, self.topic(name)) for node, name in publishers)
         deadline = time.monotonic() + timeout
         while True:
-            self.check_alive(graph)
+            self.check_alive()
             expected = {(node, topic): self.count_subscribers(topic)
-                        for node, topic in PUBLISHERS_THAT_MATTER}
+                        for node, topic in publishers}
             reported = {(node, topic): count
-                        for node in {node for node, _topic in PUBLISHERS_THAT_MATTER}
+                        for node in {node for node, _topic in publishers}
                         for topic, count in latest_reports(processes[node].output()).items()}
             short = unmatched(expected, reported)
             if not short:
@@ -368,18 +463,17 @@ class MissionMonitor(Node):
             self.spin_for(0.05)
 
     def unpause(self) -> None:
-        """Let sim time run: the robot starts paused so that nothing moves before the plan."""
+        """Let sim time run: the robot starts paused so that nothing moves before every node
+        is matched."""
         result = self.set_parameter(self.robot_client, 'robot',
                                     ParameterSetting('paused', value=False).to_parameter_msg())
         if not result.successful:
             raise MissionError(EXIT_GRAPH, f'the robot refused to unpause: {result.reason}')
 
-    def plan(self, args: argparse.Namespace, send_waypoints: bool,
-             planner_id: str | None = None) -> Plan:
-        """Call /plan_path from the robot's start to the goal."""
+    def plan(self, args: argparse.Namespace, planner_id: str) -> Plan:
+        """Ask plan_path for a plan from the robot's start to the goal (not sent to the
+        controller: the summary's reference and statistics)."""
         request = PlanPath.Request()
-        # The robot waits at its start until the plan arrives, so plan from there explicitly
-        # (use_start: false would race the planner's first /odom message).
         request.use_start = True
         request.start.header.frame_id = 'map'
         request.start.pose.position.x, request.start.pose.position.y = args.start
@@ -388,9 +482,9 @@ class MissionMonitor(Node):
         request.goal.header.frame_id = 'map'
         request.goal.pose.position.x, request.goal.pose.position.y = args.goal
         request.goal.pose.orientation.w = 1.0
-        request.planner_id = args.planner if planner_id is None else planner_id
+        request.planner_id = planner_id
         request.seed = args.seed
-        request.send_waypoints = send_waypoints
+        request.send_waypoints = False
         response = self.call(self.plan_client, request, 120.0, 'planning')
         if response.error_code != PlanPath.Response.NONE:
             name = ERROR_NAMES.get(response.error_code, 'UNKNOWN')
@@ -399,41 +493,170 @@ class MissionMonitor(Node):
         return Plan(len(response.path.poses), response.length, response.raw_length,
                     seconds(response.planning_time))
 
-    def drive(self, graph: NodeGraph, time_limit: float) -> float | None:
-        """Watch /controller/state until the goal is reached; return the sim reach time."""
-        started: float | None = None
+    def send_goal(self, args: argparse.Namespace):
+        """Send the NavigateToPose goal; return its handle (accepted)."""
+        goal = NavigateToPose.Goal(law=args.law, planner_id=args.planner)
+        goal.pose.header.frame_id = 'map'
+        goal.pose.pose.position.x, goal.pose.pose.position.y = args.goal
+        goal.pose.pose.orientation.w = 1.0
+        handle = self.wait_for(self.navigator.send_goal_async(goal, self.feedback_callback),
+                               60.0, 'sending the goal to the navigator')
+        if not handle.accepted:
+            raise MissionError(EXIT_GRAPH, 'the navigator rejected the goal')
+        return handle
+
+    def feedback_callback(self, message) -> None:
+        self.feedback = message.feedback
+
+    def drive(self, handle, when_driving=None) -> tuple[float | None, NavigateToPose.Result]:
+        """Follow the goal until the navigator ends it; return (sim reach time, the result).
+
+        ``when_driving()`` is called once the controller drives the navigator's plan. A failed
+        goal raises MissionError with the navigator's code and reason.
+        """
+        result_future = handle.get_result_async()
         last_report = last_clock_change = time.monotonic()
         last_clock = self.sim_time
-        while True:
+        while not result_future.done():
             self.spin_for(0.05)
-            self.check_alive(graph)
+            self.check_alive()
             now = time.monotonic()
             if self.sim_time != last_clock:
                 last_clock, last_clock_change = self.sim_time, now
             elif now - last_clock_change > 30.0:
                 raise MissionError(EXIT_GRAPH, 'the sim clock stopped for 30 s (wall)')
-            state = self.state
-            if state is None or self.sim_time is None:
+            if self.driving_since is None or self.state is None:
                 continue
-            if started is None and state.waypoint_count > 0:
-                started = self.sim_time
-                self.progress(f'driving: {state.waypoint_count} waypoints, law {state.law}')
-            if started is None:
-                continue
-            if state.goal_reached:
-                reach = seconds(state.header.stamp) - started
-                self.progress(f'goal reached at t={self.sim_time:.2f} s (sim), '
-                              f'{reach:.2f} s after the plan arrived')
-                return reach
-            if self.sim_time - started > time_limit:
-                return None
+            if when_driving is not None:
+                when_driving, callback = None, when_driving
+                callback()
             if now - last_report > 2.0:
                 last_report = now
-                self.progress(f't={self.sim_time:6.2f} s (sim)  waypoint '
-                              f'{state.waypoint_index + 1}/{state.waypoint_count}  '
-                              f'{state.distance_error:5.2f} m to it  heading error '
-                              f'{state.heading_error:+.2f} rad  wheels '
-                              f'{state.left_command:4.2f}/{state.right_command:4.2f} m/s')
+                self.report_progress(self.state)
+        answer = result_future.result()
+        result = answer.result
+        if answer.status != GOAL_SUCCEEDED:
+            name = RESULT_NAMES.get(result.error_code, str(result.error_code))
+            raise MissionError(RESULT_STATUS.get(result.error_code, EXIT_GRAPH),
+                               f'the navigator: {name} ({result.error_code}): '
+                               f'{result.error_msg or "no reason given"}')
+        reach = (None if self.reached_at is None or self.driving_since is None
+                 else self.reached_at - self.driving_since)
+        self.progress(f'goal reached at t={self.sim_time:.2f} s (sim)'
+                      + ('' if reach is None else f', {reach:.2f} s after the plan arrived')
+                      + (f', {self.feedback.number_of_replans} replan(s)'
+                         if self.feedback is not None else ''))
+        return reach, result
+
+    def report_progress(self, state: ControllerState) -> None:
+        feedback = self.feedback
+        to_go = '' if feedback is None else (
+            f'  {feedback.distance_remaining:5.2f} m to go'
+            + (f' (~{seconds(feedback.estimated_time_remaining):.1f} s)'
+               if seconds(feedback.estimated_time_remaining) > 0 else ''))
+        self.progress(f't={self.sim_time:6.2f} s (sim)  waypoint '
+                      f'{state.waypoint_index + 1}/{state.waypoint_count}{to_go}  heading '
+                      f'error {state.heading_error:+.2f} rad  wheels '
+                      f'{state.left_command:4.2f}/{state.right_command:4.2f} m/s')
+
+
+def start_graph(monitor: MissionMonitor, args: argparse.Namespace, out: Path) -> None:
+    """Start every node; return once all are up, matched and sim time runs."""
+    graph = monitor.graph
+    where = f'namespace {graph.namespace}, clock {graph.clock_topic}, ' if graph.namespace else ''
+    monitor.progress(f'starting the graph in ROS_DOMAIN_ID={graph.domain_id}; {where}output in '
+                     f'{out}')
+    for spec in node_specs(args, out):
+        graph.start(**spec)
+    monitor.wait_for_graph(timeout=60.0)
+    monitor.wait_for_subscribers(expected_subscribers(args.cmd_vel), timeout=30.0)
+    monitor.wait_for_matches(publishers_that_matter(args.cmd_vel), timeout=30.0)
+    # the navigator plans from the robot's odometry: sim time runs from here, the robot at
+    # rest at its start (the controller commands zero without a plan)
+    monitor.unpause()
+
+
+def reference_plans(monitor: MissionMonitor, args: argparse.Namespace,
+                    summary: dict[str, Any]) -> None:
+    """The summary's plans, asked of the planner directly (nothing is sent to the
+    controller): the 8-connected optimum (A*) and the plan the navigator made (the same
+    request and seed: the same plan), for its grid length and planning time. Asked in this
+    order, the last plan on the planner's plan topic (the report's) is the one driven."""
+    reference = monitor.plan(args, 'astar')
+    summary['optimal_length'] = reference.raw_length
+    plan = monitor.plan(args, args.planner)
+    summary.update(plan_length=plan.length, raw_length=plan.raw_length,
+                   planning_time=plan.planning_time)
+    monitor.progress(f'plan ({args.planner}): {plan.waypoint_count} waypoints, '
+                     f'{plan.length:.2f} m as driven, {plan.raw_length:.2f} m on the grid '
+                     f'(8-connected optimum {reference.raw_length:.2f} m), planned in '
+                     f'{plan.planning_time * 1000:.1f} ms')
+
+
+def navigate(monitor: MissionMonitor, args: argparse.Namespace,
+             summary: dict[str, Any]) -> None:
+    """One NavigateToPose goal, followed to its end; the reference plans are asked for once
+    the robot drives (a goal the navigator refuses fails with its reason first)."""
+    monitor.watching = True
+    handle = monitor.send_goal(args)
+    action = monitor.graph.topic('navigate_to_pose')
+    monitor.progress(f'goal sent to {action}: ({args.goal[0]:g}, {args.goal[1]:g}) m, law '
+                     f'{args.law}, planner {args.planner}')
+    reach, _result = monitor.drive(handle, lambda: reference_plans(monitor, args, summary))
+    summary['reached'] = True
+    summary['reach_time'] = reach
+    if monitor.feedback is not None:
+        summary['number_of_replans'] = int(monitor.feedback.number_of_replans)
+    monitor.spin_for(0.5)  # the robot comes to rest; its last odometry is the final pose
+
+
+def stop_graph(graph: NodeGraph, progress: Progress) -> None:
+    """The recorder first (its bag closed and indexed), then every other node."""
+    recorder = next((p for p in graph.processes if p.label == 'record'), None)
+    if recorder is not None:
+        recorder.stop(timeout=10.0)  # SIGINT: the bag is closed and indexed
+    codes = graph.stop_all()
+    crashed = {label: code for label, code in codes.items()
+               if code not in (0, -signal.SIGINT, 130)}
+    if crashed:
+        progress('node exit codes: ' + ', '.join(f'{k}={v}' for k, v in crashed.items()))
+
+
+def add_report(summary: dict[str, Any], args: argparse.Namespace, out: Path, status: int,
+               progress: Progress) -> int:
+    """Read the bag into the report and the summary; return the (possibly new) status."""
+    bag = out / 'bag'
+    if not ((bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap'))):
+        return status
+    from wmr_sim.bag import BagError
+    from wmr_sim.report import read_mission, summarize, write_report
+
+    try:
+        if args.no_plots:
+            report = summarize(read_mission(bag, args.namespace))
+        else:
+            report = write_report(bag, out / 'plots', namespace=args.namespace)
+    except BagError as error:
+        progress(f'report failed: {error}')
+        if status == EXIT_OK:
+            summary['error'] = f'report failed: {error}'
+            return EXIT_REPORT
+        return status
+    if report.get('reach_time') is not None:
+        summary['reach_time'] = report['reach_time']
+    summary['min_clearance'] = report.get('min_clearance')
+    summary['distance_travelled'] = report.get('distance_travelled')
+    final = report.get('final_pose')
+    if final is not None:
+        summary['final_position'] = [round(final['x'], 4), round(final['y'], 4)]
+        summary['final_distance'] = round(math.dist((final['x'], final['y']), args.goal), 4)
+    summary['plots'] = None if args.no_plots else str(out / 'plots')
+    # null: no obstacle cell in the recorded map, nothing to collide with
+    clearance = summary['min_clearance']
+    if summary['reached'] and clearance is not None and clearance <= 0.0:
+        summary['error'] = f'collision: min clearance {clearance} m'
+        return EXIT_TIMEOUT if status == EXIT_OK else status
+    return status
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -459,44 +682,17 @@ def main(argv: list[str] | None = None) -> int:
         'law': args.law, 'planner': args.planner,
         'obstacles': None if args.map else args.obstacles, 'seed': args.seed,
         'map': args.map, 'start': list(args.start), 'goal': list(args.goal),
-        'real_time_factor': args.real_time_factor,
+        'real_time_factor': args.real_time_factor, 'namespace': args.namespace,
+        'cmd_vel': args.cmd_vel, 'number_of_replans': None,
     }
     status = EXIT_OK
-    graph = NodeGraph(out / 'logs', domain_id=domain_id)
+    graph = NodeGraph(out / 'logs', domain_id=domain_id, namespace=args.namespace)
     rclpy.init(domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     monitor = None
     try:
-        monitor = MissionMonitor(progress)
-        progress(f'starting the graph in ROS_DOMAIN_ID={domain_id}; output in {out}')
-        specs = node_specs(args, out)
-        for spec in specs:
-            graph.start(**spec)
-        monitor.wait_for_graph(graph, timeout=60.0)
-
-        monitor.set_law(args.law)
-        # the A* reference first, so that the last /plan in the bag is the plan driven
-        reference = monitor.plan(args, send_waypoints=False, planner_id='astar')
-        summary['optimal_length'] = reference.raw_length
-        plan = monitor.plan(args, send_waypoints=True)
-        summary.update(plan_length=plan.length, raw_length=plan.raw_length,
-                       planning_time=plan.planning_time)
-        progress(f'plan ({args.planner}): {plan.waypoint_count} waypoints, {plan.length:.2f} m as '
-                 f'driven, {plan.raw_length:.2f} m on the grid (8-connected optimum '
-                 f'{reference.raw_length:.2f} m), planned in {plan.planning_time * 1000:.1f} ms')
-        monitor.wait_for_subscribers(
-            {'/clock': 5, '/odom': 3, '/wheel_cmd': 3, '/joint_states': 2, '/waypoints': 2,
-             '/controller/state': 2}, timeout=30.0)
-        monitor.wait_for_matches(graph, timeout=30.0)
-        monitor.spin_for(0.2)  # the latched plan reaches the controller
-        monitor.unpause()
-
-        reach = monitor.drive(graph, time_limit=args.time_limit)
-        summary['reached'] = reach is not None
-        summary['reach_time'] = reach
-        monitor.spin_for(0.5)  # the robot comes to rest; its last odometry is the final pose
-        if reach is None:
-            raise MissionError(EXIT_TIMEOUT, f'goal not reached within {args.time_limit:g} s '
-                                             'of sim time')
+        monitor = MissionMonitor(progress, graph)
+        start_graph(monitor, args, out)
+        navigate(monitor, args, summary)
     except MissionError as failure:
         status = failure.status
         summary['error'] = failure.reason
@@ -508,49 +704,12 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        recorder = next((p for p in graph.processes if p.label == 'record'), None)
-        if recorder is not None:
-            recorder.stop(timeout=10.0)  # SIGINT: the bag is closed and indexed
-        codes = graph.stop_all()
+        stop_graph(graph, progress)
         if monitor is not None:
             monitor.destroy_node()
         rclpy.try_shutdown()
-        crashed = {label: code for label, code in codes.items()
-                   if code not in (0, -signal.SIGINT, 130)}
-        if crashed:
-            progress('node exit codes: ' + ', '.join(f'{k}={v}' for k, v in crashed.items()))
 
-    bag = out / 'bag'
-    if (bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap')):
-        from wmr_sim.bag import BagError
-        from wmr_sim.report import read_mission, summarize, write_report
-
-        try:
-            if args.no_plots:
-                report = summarize(read_mission(bag))
-            else:
-                report = write_report(bag, out / 'plots')
-        except BagError as error:
-            progress(f'report failed: {error}')
-            if status == EXIT_OK:
-                status = EXIT_REPORT
-                summary['error'] = f'report failed: {error}'
-        else:
-            if report.get('reach_time') is not None:
-                summary['reach_time'] = report['reach_time']
-            summary['min_clearance'] = report.get('min_clearance')
-            summary['distance_travelled'] = report.get('distance_travelled')
-            final = report.get('final_pose')
-            if final is not None:
-                summary['final_position'] = [round(final['x'], 4), round(final['y'], 4)]
-                summary['final_distance'] = round(math.dist((final['x'], final['y']),
-                                                            args.goal), 4)
-            summary['plots'] = None if args.no_plots else str(out / 'plots')
-            # null: no obstacle cell in the recorded map, nothing to collide with
-            clearance = summary['min_clearance']
-            if summary['reached'] and clearance is not None and clearance <= 0.0:
-                status = EXIT_TIMEOUT if status == EXIT_OK else status
-                summary['error'] = f'collision: min clearance {clearance} m'
+    status = add_report(summary, args, out, status, progress)
     summary['wall_time'] = round(time.monotonic() - progress.began, 2)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     print_summary(summary, out)

@@ -19,6 +19,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
+import yaml
 from conftest import REPO_ROOT
 
 from wmr_control.laws import LAW_NAMES
@@ -116,7 +117,7 @@ def test_mission_on_a_map_without_obstacles(ros_domain: int, tmp_path: Path) -> 
 
 
 @pytest.mark.parametrize('case', ['goal_in_obstacle', 'goal_outside_map', 'goal_unreachable',
-                                  'goal_nan', 'unknown_law', 'unknown_planner'])
+                                  'goal_nan'])
 def test_bad_requests_are_reported(case: str, ros_domain: int, tmp_path: Path) -> None:
     if case == 'goal_in_obstacle':
         x, y = _occupied_cell_centre(5, 1)
@@ -126,19 +127,35 @@ def test_bad_requests_are_reported(case: str, ros_domain: int, tmp_path: Path) -
     elif case == 'goal_unreachable':
         map_yaml = _map_yaml(tmp_path, 'walled', walled_goal=True)
         args, status, expected = ['--map', str(map_yaml)], 4, 'NO_VALID_PATH (208)'
-    elif case == 'goal_nan':
-        args, status, expected = ['--goal', 'nan', '5'], 4, 'GOAL_OUTSIDE_MAP (204)'
-    elif case == 'unknown_planner':
-        args, status, expected = ['--planner', 'dijkstra'], 4, 'INVALID_PLANNER (201)'
     else:
-        args, status, expected = ['--law', 'f9m'], 3, "rejected law 'f9m'"
+        args, status, expected = ['--goal', 'nan', '5'], 4, 'INVALID_GOAL (9010)'
     code, output, summary = run_mission(ros_domain, tmp_path / 'run', *args, '--no-plots')
     assert code == status, output[-4000:]
     assert expected in output and 'FAILED' in output
     assert summary['reached'] is False and expected in summary['error']
     assert 'Traceback' not in output
-    if case == 'unknown_law':
-        assert all(name in summary['error'] for name in LAW_NAMES)
+    if case != 'goal_nan':  # the navigator keeps the planner's code and reason
+        assert 'the navigator: ' in summary['error'] and 'the planner: ' in summary['error']
+
+
+def test_a_namespaced_mission_through_cmd_vel(ros_domain: int, tmp_path: Path) -> None:
+    """The default mission in /r1, driven through cmd_vel: the same drive (lock-step: the same
+    commands at the same ticks), every topic under /r1, its own clock."""
+    code, output, summary = run_mission(ros_domain, tmp_path / 'run', '--namespace', '/r1',
+                                        '--cmd-vel', '--no-plots')
+    assert_reached(code, output, summary)
+    assert (summary['namespace'], summary['cmd_vel'], summary['number_of_replans']) == \
+        ('/r1', True, 0)
+    # the default mission's reach time (README: 5.69 s; graph runs differ by ~0.01 s)
+    assert summary['reach_time'] == pytest.approx(5.69, abs=0.05)
+    metadata = yaml.safe_load((Path(summary['bag']) / 'metadata.yaml').read_text())
+    topics = {entry['topic_metadata']['name']
+              for entry in metadata['rosbag2_bagfile_information']['topics_with_message_count']
+              if entry['message_count'] > 0}
+    assert {'/r1/clock', '/r1/odom', '/r1/cmd_vel', '/r1/wheel_cmd', '/r1/tf',
+            '/r1/navigator/markers', '/r1/controller/state'} <= topics
+    assert all(topic.startswith('/r1/') for topic in topics), topics
+    assert 'goal sent to /r1/navigate_to_pose' in output
 
 
 def seeded_missions(count: int = 20, seed: int = 2013) -> list[tuple[int, int, str]]:

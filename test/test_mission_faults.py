@@ -250,7 +250,7 @@ def _start_mission(ros_domain: int, out: Path) -> tuple[subprocess.Popen, dict[s
             pids = {name: int(pid) for name, pid in re.findall(r'(\w+) pid (\d+)', line)}
         if 'driving:' in line or time.monotonic() > deadline:
             break
-    assert len(pids) == 6, ''.join(lines)
+    assert len(pids) == 7, ''.join(lines)
     return mission, pids
 
 

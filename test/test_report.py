@@ -121,6 +121,15 @@ def test_summary_of_a_mission_matches_the_closed_forms(mission):
 
 
 @pytest.mark.unit
+def test_a_namespaced_robot_is_read_from_its_namespace(tmp_path):
+    bag = write_synthetic_mission(tmp_path / 'bag', namespace='/r2')
+    summary = summarize(read_mission(bag, namespace='/r2'))
+    check_mission_summary(summary)
+    assert summary['message_counts']['/r2/odom'] == 1601
+    assert summarize(read_mission(bag))['distance_travelled'] in (None, 0.0)  # not the root's
+
+
+@pytest.mark.unit
 def test_unstamped_messages_use_the_recorded_clock(tmp_path):
     # stamps 0 and a log clock running at half the sim rate: times come from /clock
     bag = write_synthetic_mission(tmp_path / 'bag', stamped=False, time_scale=2.0)

@@ -78,8 +78,9 @@ def path(points, frame: str = 'map') -> PathMsg:
 
 
 def write_synthetic_mission(directory, *, stamped: bool = True, time_scale: float = 1.0,
-                            pheromone: bool = True):
-    """A 16 s mission bag; log time = EPOCH + sim time * time_scale; unstamped: stamps 0."""
+                            pheromone: bool = True, namespace: str = ''):
+    """A 16 s mission bag; log time = EPOCH + sim time * time_scale; unstamped: stamps 0;
+    every topic under ``namespace`` (its clock too, as a namespaced graph remaps it)."""
     writer = BagWriter(directory)
     topics = {'/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometry',
               '/controller/state': 'wmr_msgs/msg/ControllerState',
@@ -90,10 +91,12 @@ def write_synthetic_mission(directory, *, stamped: bool = True, time_scale: floa
         topics['/planner/pheromone'] = 'nav_msgs/msg/OccupancyGrid'
     for topic, type_name in topics.items():
         latched = topic in ('/map', '/plan', '/waypoints', '/planner/pheromone')
-        writer.add_topic(topic, type_name, offered_qos_profiles=LATCHED if latched else [])
+        writer.add_topic(namespace + topic, type_name,
+                         offered_qos_profiles=LATCHED if latched else [])
 
     def write(topic: str, message, t: float) -> None:
-        writer.write(topic, serialize_message(message), EPOCH + round(t * time_scale * 1e9))
+        writer.write(namespace + topic, serialize_message(message),
+                     EPOCH + round(t * time_scale * 1e9))
 
     occupancy = np.zeros((20, 20), dtype=int)
     occupancy[8:12, 8:12] = 100  # x, y in [4, 6]

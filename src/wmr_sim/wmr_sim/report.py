@@ -175,8 +175,11 @@ def _path_points(message: Any) -> np.ndarray:
                     dtype=float).reshape(-1, 2)
 
 
-def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
+def read_mission(bag_path: str | os.PathLike[str], namespace: str = '') -> MissionData:
     """Read the mission topics of a bag into :class:`MissionData`.
+
+    ``namespace`` ('/r1'): read the robot of that namespace, whose topics (its clock too, as
+    ``wmr_sim.graph.NodeGraph`` remaps it) are ``<namespace>/odom``, ``<namespace>/clock``...
 
     Raises:
         BagError: the bag is missing, not a bag, or corrupt (the message names the file).
@@ -185,20 +188,23 @@ def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
     data = MissionData(str(bag_path))
     data.message_counts = {name: t.message_count for name, t in reader.topics.items()}
     data.recovered = [r.to_dict() for r in reader.recovered]
+    prefix = namespace.rstrip('/')
     usable = {}
     for topic, expected in EXPECTED_TYPES.items():
-        summary = reader.topics.get(topic)
+        summary = reader.topics.get(prefix + topic)
         if summary is None:
             continue
         if summary.type != expected:
-            data.warnings.append(f'{topic} has type {summary.type}, expected {expected}; ignored')
+            data.warnings.append(f'{prefix + topic} has type {summary.type}, expected '
+                                 f'{expected}; ignored')
             continue
-        usable[topic] = summary
+        usable[prefix + topic] = summary
 
-    # one pass over the bag (each chunk decompressed once), then decoded topic by topic
-    recorded: dict[str, list[BagMessage]] = {topic: [] for topic in usable}
+    # one pass over the bag (each chunk decompressed once), then decoded topic by topic; the
+    # series are kept under their names without the namespace
+    recorded: dict[str, list[BagMessage]] = {topic[len(prefix):]: [] for topic in usable}
     for message in reader.messages(list(usable)):
-        recorded[message.topic].append(message)
+        recorded[message.topic[len(prefix):]].append(message)
 
     def decoded(topic: str):
         for message in recorded.get(topic, ()):
@@ -352,10 +358,12 @@ def summarize(data: MissionData) -> dict[str, Any]:
 
 
 def write_report(bag_path: str | os.PathLike[str],
-                 out_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+                 out_dir: str | os.PathLike[str] | None = None, *,
+                 namespace: str = '') -> dict[str, Any]:
     """Write ``summary.json`` and the PNG plots of a bag into ``out_dir``; return the summary.
 
-    ``out_dir`` defaults to ``<bag>/../report`` (next to the bag directory of a run).
+    ``out_dir`` defaults to ``<bag>/../report`` (next to the bag directory of a run);
+    ``namespace`` as for :func:`read_mission`.
 
     Raises:
         BagError: the bag is missing, not a bag, or corrupt; or ``out_dir`` cannot be written.
@@ -363,7 +371,7 @@ def write_report(bag_path: str | os.PathLike[str],
     from .report_plots import write_plots  # here: matplotlib only for those who plot
 
     bag_path = Path(bag_path)
-    data = read_mission(bag_path)
+    data = read_mission(bag_path, namespace)
     out = Path(out_dir) if out_dir is not None else bag_path.resolve().parent / 'report'
     try:
         out.mkdir(parents=True, exist_ok=True)
