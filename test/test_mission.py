@@ -26,7 +26,9 @@ from wmr_control.laws import LAW_NAMES
 from wmr_planner.config import DEFAULT_ROBOT_RADIUS
 from wmr_planner.grid import PlanningGrid
 from wmr_planner.maps import thesis_scenario
+from wmr_sim.bag import BagReader
 
+from support.foxglove import layout_frames, layout_paths, load_layout, path_problem
 from support.references import networkx_grid
 
 pytestmark = pytest.mark.graph
@@ -80,6 +82,23 @@ def test_default_mission_reaches_the_goal(ros_domain: int, tmp_path: Path) -> No
     for text in ('REACHED', 'plan length', '8-connected optimum', 'planning time',
                  'reach time', 'min clearance', 'wall time', 'bag', 'plots'):
         assert text in output
+    assert_the_foxglove_layout_opens_the_bag(Path(summary['bag']))
+
+
+def assert_the_foxglove_layout_opens_the_bag(bag: Path) -> None:
+    """docs/foxglove-layout.json names only topics the bag has (with messages), fields their
+    recorded types have, and frames its tf carries."""
+    reader = BagReader(bag)
+    layout = load_layout(REPO_ROOT / 'docs' / 'foxglove-layout.json')
+    for topic, fields in layout_paths(layout).items():
+        assert topic in reader.topics and reader.topics[topic].message_count > 0, topic
+        for field in fields:
+            assert path_problem(reader.topics[topic].type, field) is None, (topic, field)
+    frames = set()
+    for message in reader.messages(['/tf', '/tf_static']):
+        for transform in reader.decode(message).transforms:
+            frames |= {transform.header.frame_id, transform.child_frame_id}
+    assert layout_frames(layout) <= frames == {'map', 'odom', 'base_link'}
 
 
 def _occupied_cell_centre(obstacles: int, seed: int) -> tuple[float, float]:
