@@ -90,6 +90,14 @@ class Watch:
         position = self.odom[-1].pose.pose.position
         return position.x, position.y
 
+    def final_position(self, probe, goal: Goal) -> tuple[float, float]:
+        """The latest odometry once this probe has caught up with the odometry the goal's
+        last feedback was from (a busy probe reads its deep odom queue behind the robot)."""
+        last = seconds(goal.feedback[-1].current_pose.header.stamp)
+        probe.wait_for(lambda: seconds(self.odom[-1].header.stamp) >= last, TIMEOUT,
+                       'the odometry of the last feedback')
+        return self.position()
+
 
 def start_robot(graph, probe, obstacles: int = 5, real_time_factor: float = 4.0,
                 **navigator) -> tuple[SimRobot, Watch]:
@@ -110,7 +118,7 @@ def test_a_goal_succeeds_with_feedback_markers_and_the_law_it_names(graph, ros_p
     goal = Goal(ros_probe, watch.client, 20.0, 20.0, law='f5mpi', planner_id='aco')
     status, result = goal.result()
     assert (status, result.error_code, result.error_msg) == (SUCCEEDED, Result.NONE, '')
-    assert math.dist(watch.position(), (20.0, 20.0)) <= 0.15
+    assert math.dist(watch.final_position(ros_probe, goal), (20.0, 20.0)) <= 0.15
 
     plans = [p for p in watch.waypoints if p.poses]
     assert len(plans) == 1  # the navigator's plan (it asks the planner not to send one)
@@ -128,16 +136,12 @@ def test_a_goal_succeeds_with_feedback_markers_and_the_law_it_names(graph, ros_p
     assert all(f.current_pose.header.frame_id == 'map' for f in feedback)
     times = [seconds(f.navigation_time) for f in feedback]
     assert times == sorted(times) and times[-1] > 4.0  # 29 m at <= 6 m/s: more than 4.8 s
-    odom_at: dict[tuple[float, float], float] = {}  # pose -> first stamp it was odometry
-    for o in watch.odom:
-        odom_at.setdefault((o.pose.pose.position.x, o.pose.pose.position.y),
-                           seconds(o.header.stamp))
+    measured = {(o.pose.pose.position.x, o.pose.pose.position.y, seconds(o.header.stamp))
+                for o in watch.odom}
     for f in feedback:
-        # the feedback pose is an odometry pose, not from after the feedback's stamp (the robot
-        # publishes odom stamped t just before /clock = t: it can be a tick ahead)
-        pose = (f.current_pose.pose.position.x, f.current_pose.pose.position.y)
-        assert pose in odom_at
-        assert odom_at[pose] <= seconds(f.current_pose.header.stamp) + 0.011
+        # the feedback pose is an odometry pose, stamped as that odometry was
+        pose = f.current_pose.pose.position
+        assert (pose.x, pose.y, seconds(f.current_pose.header.stamp)) in measured
         if seconds(f.estimated_time_remaining) > 0:
             speed = f.distance_remaining / seconds(f.estimated_time_remaining)
             assert 0.01 < speed <= 6.0 + 1e-6  # the wheel-speed limit bounds the body speed
@@ -214,7 +218,7 @@ def test_a_new_goal_preempts_the_running_one_and_replans_are_counted(graph,
     watch.replan_pub.publish(replan)
     status, result = second.result()
     assert (status, result.error_code) == (SUCCEEDED, Result.NONE)
-    assert math.dist(watch.position(), (16.0, 4.0)) <= 0.15
+    assert math.dist(watch.final_position(ros_probe, second), (16.0, 4.0)) <= 0.15
     assert second.feedback[-1].number_of_replans == 1
     # the robot turned to the new goal without stopping: no empty plan was sent, and no
     # control step of the three plans commanded zero before the second goal was reached
@@ -258,7 +262,7 @@ def test_bad_goals_end_aborted_with_the_reason_and_the_drive_goes_on(graph,
         assert words in result.error_msg
     status, result = good.result()  # and it was not disturbed
     assert (status, result.error_code) == (SUCCEEDED, Result.NONE)
-    assert math.dist(watch.position(), (20.0, 20.0)) <= 0.15
+    assert math.dist(watch.final_position(ros_probe, good), (20.0, 20.0)) <= 0.15
     assert len(watch.waypoints) == 1  # only the good goal's plan reached the controller
     assert all(f.number_of_replans == 0 for f in good.feedback)
 

@@ -15,8 +15,8 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from tf2_msgs.msg import TFMessage
 
+from tf2_msgs.msg import TFMessage
 from wmr_msgs.msg import ControllerState
 
 from support.robots import TIMEOUT, SimRobot

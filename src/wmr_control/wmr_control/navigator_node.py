@@ -124,6 +124,7 @@ class NavigatorNode(Node):
         self.order = 0
         self.last_stamp_ns = 0
         self.pose: tuple[float, float, float] | None = None  # odometry (x, y, theta)
+        self.pose_stamp_ns = 0  # the odometry's stamp: the feedback pose is from then
         self.speed = 0.0  # [m/s] odometry forward speed
 
         services = ReentrantCallbackGroup()
@@ -158,6 +159,7 @@ class NavigatorNode(Node):
             return  # the controller warns about unusable odometry; the last good pose stays
         with self.lock:
             self.pose = (position.x, position.y, theta)
+            self.pose_stamp_ns = stamp_ns(message.header.stamp)
             speed = message.twist.twist.linear.x
             self.speed = speed if math.isfinite(speed) else 0.0
 
@@ -359,13 +361,13 @@ class NavigatorNode(Node):
             self._interrupted(run)
             now_ns = self.get_clock().now().nanoseconds
             with self.lock:
-                pose, speed = self.pose, self.speed
+                pose, speed, pose_ns = self.pose, self.speed, self.pose_stamp_ns
                 done = run.progress.outcome(
                     pose, now_ns, time.monotonic(), goal_tolerance=values['goal_tolerance'],
                     time_limit=values['time_limit'],
                     controller_timeout=values['controller_timeout'])
                 feedback = run.progress.feedback(pose, speed, now_ns)
-            handle.publish_feedback(self._feedback_message(feedback, pose, now_ns))
+            handle.publish_feedback(self._feedback_message(feedback, pose, pose_ns))
             if done:
                 handle.succeed()
                 self.get_logger().info(
@@ -394,9 +396,11 @@ class NavigatorNode(Node):
         self.get_logger().info(f'goal {self.active.label} {why}: empty plan sent')
         self.active = None
 
-    def _feedback_message(self, feedback, pose, now_ns: int) -> NavigateToPose.Feedback:
+    def _feedback_message(self, feedback, pose, pose_ns: int) -> NavigateToPose.Feedback:
         message = NavigateToPose.Feedback()
-        message.current_pose.header.stamp = to_time(now_ns)
+        # the odometry's stamp, not the navigator's clock: /clock may reach this node after
+        # the odometry of the same tick, and a pose stamped before it was measured misleads
+        message.current_pose.header.stamp = to_time(pose_ns)
         message.current_pose.header.frame_id = MAP_FRAME
         if pose is not None:
             message.current_pose.pose.position.x, message.current_pose.pose.position.y = pose[:2]

@@ -45,8 +45,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from tf2_msgs.msg import TFMessage
 
+from tf2_msgs.msg import TFMessage
 from wmr_common.ros_node import Stopping, log_matches, run_node
 from wmr_common.ros_parameters import ParameterBinder
 from wmr_common.stamps import NS, stamp_ns, to_time
