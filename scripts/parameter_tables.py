@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from wmr_common.parameters import ParameterTable, markdown_table
-from wmr_control.parameters import CONTROLLER_PARAMETERS
+from wmr_control.parameters import CONTROLLER_PARAMETERS, NAVIGATOR_PARAMETERS
 from wmr_sim.parameters import (
     MOTOR_PARAMETERS,
     RECORD_PARAMETERS,
@@ -43,6 +43,8 @@ TABLES: dict[str, tuple[str, tuple[ParameterTable, ...], tuple[str, ...]]] = {
                     ('parameter', 'node', 'type', 'default', 'unit', 'range', 'read-only',
                      'meaning')),
     'controller': ('docs/architecture.md', (CONTROLLER_PARAMETERS,), FULL),
+    'navigator-readme': ('README.md', (NAVIGATOR_PARAMETERS,), SHORT),
+    'navigator': ('docs/architecture.md', (NAVIGATOR_PARAMETERS,), FULL),
 }
 
 END = '<!-- end of parameter table -->'

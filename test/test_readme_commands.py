@@ -81,6 +81,11 @@ COVERED = {
     'python scripts/tune.py --fit-thesis --trials 2400 --population 16 --seed 0 '
     '--json data/tuning/thesis_fit.json':
         'test_tune_readme.py::test_thesis_fit_file_is_what_its_command_asks',
+    # no ros2 CLI here: the same goal, read from this line, is sent through rclpy
+    'ros2 action send_goal --feedback /navigate_to_pose wmr_msgs/action/NavigateToPose '
+    '"{pose: {header: {frame_id: map}, pose: {position: {x: 20.0, y: 20.0}, orientation: '
+    '{w: 1.0}}}, law: f5mpi, planner_id: aco}"':
+        'test_readme_commands.py::test_send_goal_command_as_rclpy_sends_it',
 }
 
 
@@ -160,3 +165,50 @@ def mission_help() -> str:
 @pytest.mark.parametrize('option', sorted(set(_mission_options_table())))
 def test_mission_options_in_the_readme_exist(option: str, mission_help: str) -> None:
     assert re.search(rf'(^|\s){re.escape(option)}\b', mission_help), option
+
+
+@pytest.mark.graph
+def test_send_goal_command_as_rclpy_sends_it(graph, ros_probe) -> None:
+    """`ros2 action send_goal --feedback /navigate_to_pose ... "{...}"` (no ros2 CLI here):
+    the same goal, read from the README's YAML as the CLI reads it, sent through rclpy's
+    ActionClient to the graph the mission starts. Truth: the robot's own odometry."""
+    import math
+
+    import yaml
+    from nav_msgs.msg import Odometry
+    from rclpy.action import ActionClient
+
+    from wmr_msgs.action import NavigateToPose
+
+    from support.messages import fill_message
+    from support.robots import TIMEOUT, SimRobot
+
+    command = next(c for c in readme_commands() if c.startswith('ros2 action send_goal'))
+    words = [word for word in shlex.split(command)[3:] if not word.startswith('-')]
+    action, kind, text = words
+    assert kind == 'wmr_msgs/action/NavigateToPose'
+    goal = fill_message(NavigateToPose.Goal(), yaml.safe_load(text))
+    target = (goal.pose.pose.position.x, goal.pose.pose.position.y)
+
+    odom: list[Odometry] = []
+    ros_probe.node.create_subscription(Odometry, '/odom', odom.append, 100)
+    client = ActionClient(ros_probe.node, NavigateToPose, action)
+    robot = SimRobot.start(graph, pose=(1.0, 1.0, math.atan2(target[1] - 1.0, target[0] - 1.0)),
+                           planner={'obstacles': 5, 'scenario_seed': 1},
+                           navigator={'planner_seed': 1})
+    robot.wait_until_matched(ros_probe, minimum={'odom': 3, 'controller/state': 1})
+    assert client.wait_for_server(timeout_sec=TIMEOUT)
+    robot.unpause(ros_probe)
+    ros_probe.wait_for(lambda: len(odom) > 5, TIMEOUT, 'odometry')
+    feedback = []
+    sent = client.send_goal_async(goal, feedback_callback=feedback.append)
+    ros_probe.wait_for(sent.done, TIMEOUT, 'the goal answered')
+    assert sent.result().accepted
+    ended = sent.result().get_result_async()
+    ros_probe.wait_for(ended.done, TIMEOUT, 'the goal ending')
+    answer = ended.result()
+    assert (answer.status, answer.result.error_code) == (4, NavigateToPose.Result.NONE), \
+        answer.result.error_msg  # action_msgs/GoalStatus SUCCEEDED
+    assert feedback  # what --feedback prints
+    position = odom[-1].pose.pose.position
+    assert math.dist((position.x, position.y), target) <= 0.15

@@ -36,30 +36,37 @@ class SimRobot:
     @classmethod
     def start(cls, graph: NodeGraph, *, pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
               real_time_factor: float = 4.0, cmd_vel: bool = False,
-              controller: dict | None = None, robot: dict | None = None,
-              planner: dict | None = None, navigator: dict | None = None) -> SimRobot:
-        """Start the robot's nodes (a planner or navigator only if given its parameters)."""
+              motor: dict | None = None, robot: dict | None = None,
+              controller: dict | None = None, planner: dict | None = None,
+              navigator: dict | None = None, files: dict[str, Path] | None = None
+              ) -> SimRobot:
+        """Start the robot's nodes (a planner or navigator only if given its parameters);
+        ``files``: a params file per node label (motors and robot: the thesis robot's), read
+        before the parameters given here."""
         sim = {'use_sim_time': True}
+        files = {'motor': PARAMS_FILE, 'robot': PARAMS_FILE, **(files or {})}
         self = cls(graph, cmd_vel=cmd_vel)
         for side in ('left', 'right'):
             self.processes[f'motor_{side}'] = graph.start(
-                'wmr_sim', 'motor', name=f'motor_{side}', params_file=PARAMS_FILE,
-                parameters={**sim, 'side': side, 'command_wait': 5.0})
+                'wmr_sim', 'motor', name=f'motor_{side}', params_file=files['motor'],
+                parameters={**sim, 'side': side, 'command_wait': 5.0, **(motor or {})})
         self.processes['robot'] = graph.start(
-            'wmr_sim', 'robot', name='robot', params_file=PARAMS_FILE,
+            'wmr_sim', 'robot', name='robot', params_file=files['robot'],
             parameters={'x': pose[0], 'y': pose[1], 'theta': pose[2],
                         'real_time_factor': real_time_factor, 'paused': True,
                         'publish_rate': 100.0, 'cmd_vel_input': cmd_vel, **(robot or {})})
         self.processes['controller'] = graph.start(
-            'wmr_control', 'controller', name='controller',
+            'wmr_control', 'controller', name='controller', params_file=files.get('controller'),
             parameters={**sim, 'command_output': 'cmd_vel' if cmd_vel else 'wheel_cmd',
                         **(controller or {})})
         if planner is not None:
-            self.processes['planner'] = graph.start('wmr_planner', 'planner', name='planner',
-                                                    parameters={**sim, **planner})
+            self.processes['planner'] = graph.start(
+                'wmr_planner', 'planner', name='planner', params_file=files.get('planner'),
+                parameters={**sim, **planner})
         if navigator is not None:
             self.processes['navigator'] = graph.start(
-                'wmr_control', 'navigator', name='navigator', parameters={**sim, **navigator})
+                'wmr_control', 'navigator', name='navigator',
+                params_file=files.get('navigator'), parameters={**sim, **navigator})
         return self
 
     def topic(self, name: str) -> str:
