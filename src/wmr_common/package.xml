@@ -2,9 +2,9 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>wmr_common</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>The seams every wmr node shares: rclpy-free parameter specs (and the README tables generated from them), the rclpy binder that declares and validates them, one node entry point (signals, executor, exit codes), stamp and quaternion helpers.</description>
-  <maintainer email="wmr@example.com">wmr developers</maintainer>
+  <maintainer email="maintainers@users.noreply.wmr.example">Wmr maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>

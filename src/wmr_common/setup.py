@@ -6,7 +6,7 @@ package_name = 'wmr_common'
 # and package.xml (what colcon and `ros2 pkg` need to find it).
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
@@ -14,8 +14,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    maintainer='wmr developers',
-    maintainer_email='wmr@example.com',
+    maintainer='Wmr maintainers',
+    maintainer_email='maintainers@users.noreply.wmr.example',
     description='What every wmr node shares: parameter specs and their rclpy binder, the node '
                 'entry point, stamps and geometry helpers.',
     license='Apache-2.0',
