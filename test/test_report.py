@@ -16,6 +16,7 @@ import sys
 import numpy as np
 import pytest
 from conftest import REPO_ROOT
+from mcap.reader import make_reader
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
@@ -214,11 +215,19 @@ def test_script_default_output_is_next_to_the_bag(tmp_path):
 
 
 def corrupt_closed_bag(directory):
-    """A closed mission bag with a flipped byte in the middle of its data."""
+    """A closed mission bag with a flipped byte in the middle of its middle chunk.
+
+    The byte is found through the summary's chunk index, not at a fixed fraction of the file:
+    the file's layout shifts with the metadata (e.g. ``ros_distro``), and a byte in a message
+    index (which the reader does not need) is harmless, not corruption.
+    """
     bag = write_synthetic_mission(directory / 'bag', pheromone=False)
     (storage,) = bag.glob('*.mcap')
+    with open(storage, 'rb') as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    middle = chunks[len(chunks) // 2]
     data = bytearray(storage.read_bytes())
-    data[len(data) // 3] ^= 0xFF
+    data[middle.chunk_start_offset + middle.chunk_length // 2] ^= 0xFF
     storage.write_bytes(bytes(data))
     return bag
 
