@@ -23,7 +23,6 @@
 from __future__ import annotations
 
 import signal
-import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -56,6 +55,19 @@ def spin_until_stopped(node: Node, executor: Executor, stopping: Stopping) -> No
         executor.spin_once(timeout_sec=SPIN_PERIOD)
 
 
+class _StopFlag:
+    """Set by a signal handler, read by the spin loop; lock-free, so re-entrant."""
+
+    def __init__(self) -> None:
+        self.stopped = False
+
+    def set(self, *_signal_args: Any) -> None:
+        self.stopped = True
+
+    def is_set(self) -> bool:
+        return self.stopped
+
+
 def _one_line(error: BaseException) -> str:
     return ' '.join(str(error).split()) or type(error).__name__
 
@@ -79,8 +91,11 @@ def run_node(make_node: Callable[[], Node], *, name: str, args: list[str] | None
             that goes on, e.g. a test); by default they are ignored from then on, so that a
             Ctrl-C pressed again while the process exits changes nothing.
     """
-    stop = threading.Event()
-    previous = {number: signal.signal(number, lambda *_: stop.set())
+    # A plain flag, not a threading.Event: Event.set() takes a lock, and a signal arriving
+    # while the handler holds it (Ctrl-C pressed twice within microseconds) re-enters the
+    # handler on the same thread, which then waits for itself forever.
+    stop = _StopFlag()
+    previous = {number: signal.signal(number, stop.set)
                 for number in (signal.SIGINT, signal.SIGTERM)}
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
