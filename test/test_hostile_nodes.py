@@ -299,6 +299,7 @@ def test_signals_at_start_up_and_while_running_exit_0(graph, ros_probe, tmp_path
     specs = [('wmr_sim', 'motor', 'motor_left', {'use_sim_time': True}),
              ('wmr_sim', 'robot', 'robot', {}),
              ('wmr_control', 'controller', 'controller', {'use_sim_time': True}),
+             ('wmr_control', 'navigator', 'navigator', {'use_sim_time': True}),
              ('wmr_sim', 'record', 'record', {'output': 'OUT'}),
              ('wmr_sim', 'replay', 'replay', {'bag': str(bag), 'loop': True})]
     for round_, running in enumerate((0.0, 4.0)):  # [s] of work before the signal
@@ -410,7 +411,9 @@ def test_d9_replay_plays_up_to_a_corrupt_chunk_then_exits_1(graph, ros_probe, tm
     ('record', {'output': '/proc/no/such/bag'}, 'cannot start: '),
     ('record', {'discovery_period': 10.000001}, 'discovery_period must be in [0.01, 10] s'),
     ('controller', {'odom_timeout': 60.000001}, 'odom_timeout must be in [0.01, 60] s (sim)'),
-], ids=['dev-zero', 'empty-dir', 'rate', 'output', 'discovery', 'odom-timeout'])
+    ('navigator', {'planner_timeout': 0.09}, 'planner_timeout must be in [0.1, 3600] s (wall)'),
+], ids=['dev-zero', 'empty-dir', 'rate', 'output', 'discovery', 'odom-timeout',
+        'planner-timeout'])
 def test_bad_start_up_inputs_are_one_line_and_exit_2(graph, ros_probe, tmp_path, executable,
                                                      parameters, message) -> None:
     (tmp_path / 'empty').mkdir()
@@ -418,7 +421,7 @@ def test_bad_start_up_inputs_are_one_line_and_exit_2(graph, ros_probe, tmp_path,
     parameters = {name: {'EMPTY_DIR': str(tmp_path / 'empty'), 'BAG': str(tmp_path / 'bag')}
                   .get(value, value) if isinstance(value, str) else value
                   for name, value in parameters.items()}
-    package = 'wmr_control' if executable == 'controller' else 'wmr_sim'
+    package = 'wmr_control' if executable in ('controller', 'navigator') else 'wmr_sim'
     process = graph.start(package, executable, parameters=parameters)
     ros_probe.wait_for(lambda: not process.alive(), TIMEOUT, f'{executable} to exit')
     assert process.returncode == 2, process.output()
