@@ -91,11 +91,16 @@ class Watch:
         return position.x, position.y
 
     def final_position(self, probe, goal: Goal) -> tuple[float, float]:
-        """The latest odometry once this probe has caught up with the odometry the goal's
-        last feedback was from (a busy probe reads its deep odom queue behind the robot)."""
-        last = seconds(goal.feedback[-1].current_pose.header.stamp)
+        """The latest odometry once this probe has read the controller's goal_reached state
+        and the odometry of that instant (a busy probe reads its deep queues behind the robot,
+        and the goal's last feedback can arrive after its result)."""
+        def reached():
+            return next((s for s in self.states if s.goal_reached and s.waypoint_count > 0),
+                        None)
+        probe.wait_for(lambda: reached() is not None, TIMEOUT, 'the goal_reached state')
+        last = seconds(reached().header.stamp)
         probe.wait_for(lambda: seconds(self.odom[-1].header.stamp) >= last, TIMEOUT,
-                       'the odometry of the last feedback')
+                       'the odometry of the goal_reached state')
         return self.position()
 
 
