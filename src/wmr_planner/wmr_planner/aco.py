@@ -40,8 +40,20 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from wmr_planner.colony import (
+    COST,
+    DX,
+    DY,
+    can_step,
+    distance_to_goal,
+    roulette,
+    seed_state,
+    shorten,
+    tour_length,
+    update_pheromone,
+)
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
-from wmr_planner.grid import MOTIONS, SQRT2, Cell, PlanningGrid, octile_distance
+from wmr_planner.grid import Cell, PlanningGrid, octile_distance
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
 
 __all__ = ['AcoParams', 'HEURISTICS', 'plan']
@@ -95,209 +107,6 @@ class AcoParams:
                 raise ValueError(message)
 
 
-# --- random numbers: xorshift64* (Vigna 2016), explicit state, identical in every thread ---
-
-@njit(cache=True, nogil=True)
-def _uniform(state: np.ndarray) -> float:
-    """Next float in [0, 1) from the uint64 state array (advanced in place)."""
-    x = state[0]
-    x ^= x >> np.uint64(12)
-    x ^= x << np.uint64(25)
-    x ^= x >> np.uint64(27)
-    state[0] = x
-    return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-
-
-@njit(cache=True, nogil=True)
-def _roulette(weights: np.ndarray, total: float, rng: np.ndarray) -> int:
-    """Index k drawn with probability weights[k] / total (weights >= 0, total their sum > 0)."""
-    pick = _uniform(rng) * total
-    chosen = -1
-    for k in range(weights.size):
-        if weights[k] > 0.0:
-            chosen = k
-            pick -= weights[k]
-            if pick < 0.0:
-                break
-    return chosen
-
-
-def seed_state(seed: int) -> np.ndarray:
-    """A non-zero xorshift state from any integer seed (numpy's SeedSequence hashing)."""
-    state = np.random.SeedSequence(int(seed)).generate_state(1, dtype=np.uint64)
-    if state[0] == 0:
-        state[0] = np.uint64(0x9E3779B97F4A7C15)
-    return state
-
-
-def distance_to_goal(width: int, height: int, goal: Cell, heuristic: str) -> np.ndarray:
-    """Flat [cells] obstacle-unaware distance from every cell to the goal."""
-    ix, iy = np.meshgrid(np.arange(width), np.arange(height))
-    dx, dy = np.abs(ix - goal[0]), np.abs(iy - goal[1])
-    if heuristic == 'euclidean':
-        return np.hypot(dx, dy).ravel().astype(np.float64)
-    return (np.maximum(dx, dy) + (SQRT2 - 1.0) * np.minimum(dx, dy)).ravel().astype(np.float64)
-
-
-# --- grid helpers shared with aco_thesis -------------------------------------------------
-
-# grid.MOTIONS as contiguous columns for the kernels (same order, so a seed's plan is fixed)
-_DX = np.ascontiguousarray(MOTIONS[:, 0], dtype=np.int64)
-_DY = np.ascontiguousarray(MOTIONS[:, 1], dtype=np.int64)
-_COST = np.ascontiguousarray(MOTIONS[:, 2], dtype=np.float64)
-
-
-@njit(cache=True, nogil=True)
-def _can_step(free, width, height, ix, iy, dx, dy) -> bool:
-    """Move (dx, dy) from (ix, iy) stays in the map, lands on a free cell, cuts no corner."""
-    nx, ny = ix + dx, iy + dy
-    if nx < 0 or nx >= width or ny < 0 or ny >= height or not free[ny * width + nx]:
-        return False
-    if dx != 0 and dy != 0:
-        return bool(free[iy * width + nx]) and bool(free[ny * width + ix])
-    return True
-
-
-@njit(cache=True, nogil=True)
-def _tour_length(tour, n, width) -> float:
-    """[cells] length of the first n cells of a tour of flat indices."""
-    length = 0.0
-    for k in range(1, n):
-        a, b = tour[k - 1], tour[k]
-        if abs(a % width - b % width) + abs(a // width - b // width) == 2:
-            length += SQRT2
-        else:
-            length += 1.0
-    return length
-
-
-# --- local search: octile segments over the tour, by dynamic programming -----------------
-
-@njit(cache=True, nogil=True)
-def _segment_step(k, major, minor, form) -> bool:
-    """Whether step k of an octile segment with ``minor`` diagonals in ``major`` steps is
-    diagonal: form 0 diagonals first, 1 straights first, 2 Bresenham (spread evenly)."""
-    if form == 0:
-        return k < minor
-    if form == 1:
-        return k >= major - minor
-    return (2 * (k + 1) * minor + major) // (2 * major) > (2 * k * minor + major) // (2 * major)
-
-
-@njit(cache=True, nogil=True)
-def _segment_is_free(free, width, height, a, b, form) -> bool:
-    ax, ay, bx, by = a % width, a // width, b % width, b // width
-    sx, sy = (1 if bx > ax else -1 if bx < ax else 0), (1 if by > ay else -1 if by < ay else 0)
-    adx, ady = abs(bx - ax), abs(by - ay)
-    major, minor = max(adx, ady), min(adx, ady)
-    x_major = adx >= ady
-    x, y = ax, ay
-    for k in range(major):
-        if _segment_step(k, major, minor, form):
-            dx, dy = sx, sy
-        elif x_major:
-            dx, dy = sx, 0
-        else:
-            dx, dy = 0, sy
-        if not _can_step(free, width, height, x, y, dx, dy):
-            return False
-        x += dx
-        y += dy
-    return True
-
-
-@njit(cache=True, nogil=True)
-def _segment_emit(width, a, b, form, out, m) -> int:
-    """Append the cells of segment a -> b (without a) to out[m:]; return the new count."""
-    ax, ay, bx, by = a % width, a // width, b % width, b // width
-    sx, sy = (1 if bx > ax else -1 if bx < ax else 0), (1 if by > ay else -1 if by < ay else 0)
-    adx, ady = abs(bx - ax), abs(by - ay)
-    major, minor = max(adx, ady), min(adx, ady)
-    x_major = adx >= ady
-    x, y = ax, ay
-    for k in range(major):
-        if _segment_step(k, major, minor, form):
-            x += sx
-            y += sy
-        elif x_major:
-            x += sx
-        else:
-            y += sy
-        out[m] = y * width + x
-        m += 1
-    return m
-
-
-@njit(cache=True, nogil=True)
-def _octile(a, b, width) -> float:
-    adx, ady = abs(a % width - b % width), abs(a // width - b // width)
-    return max(adx, ady) + (SQRT2 - 1.0) * min(adx, ady)
-
-
-@njit(cache=True, nogil=True)
-def _remove_loops(tour, n, where) -> int:
-    """Cut every loop out of tour[:n] in place (``where`` is scratch, one slot per cell)."""
-    m = 0
-    for k in range(n):
-        cell = tour[k]
-        p = where[cell]
-        if 0 <= p < m and tour[p] == cell:
-            m = p + 1
-        else:
-            tour[m] = cell
-            where[cell] = m
-            m += 1
-    return m
-
-
-@njit(cache=True, nogil=True)
-def _shorten(tour, n, free, width, height, best, prev, form, out, where, work,
-             deadline) -> int:
-    """Shortest path through tour[:n] using octile segments between its cells; in place.
-
-    Returns the new cell count, or -1 (tour untouched) when the clock passes ``deadline``."""
-    best[0] = 0.0
-    prev[0] = -1
-    for j in range(1, n):
-        best[j] = best[j - 1] + _octile(tour[j - 1], tour[j], width)
-        prev[j] = j - 1
-        form[j] = -1
-        units = j
-        for i in range(j - 1):
-            d = _octile(tour[i], tour[j], width)
-            if best[i] + d >= best[j] - _EPS:
-                continue
-            for f in range(3):
-                units += int(d) + 1  # a segment check walks at most d cells
-                if _segment_is_free(free, width, height, tour[i], tour[j], f):
-                    best[j] = best[i] + d
-                    prev[j] = i
-                    form[j] = f
-                    break
-        if spend(work, units, deadline):
-            return -1
-    # walk back to collect the chosen breakpoints, then emit forwards
-    count = 0
-    j = n - 1
-    while j >= 0:
-        best[count] = j  # reuse as a breakpoint stack (indices are exact in float64)
-        count += 1
-        j = prev[j]
-    m = 1
-    out[0] = tour[0]
-    for k in range(count - 1, 0, -1):
-        i, j = int(best[k]), int(best[k - 1])
-        if form[j] < 0:
-            out[m] = tour[j]
-            m += 1
-        else:
-            m = _segment_emit(width, tour[i], tour[j], form[j], out, m)
-    m = _remove_loops(out, m, where)
-    for k in range(m):
-        tour[k] = out[k]
-    return m
-
-
 # --- the colony ---------------------------------------------------------------------------
 
 @njit(cache=True, nogil=True)
@@ -317,12 +126,12 @@ def _walk(free, width, height, start, goal, h, tau, alpha, beta, rng, stamp, ant
         total = 0.0
         for k in range(8):
             weights[k] = 0.0
-            if not _can_step(free, width, height, cx, cy, _DX[k], _DY[k]):
+            if not can_step(free, width, height, cx, cy, DX[k], DY[k]):
                 continue
-            nxt = (cy + _DY[k]) * width + cx + _DX[k]
+            nxt = (cy + DY[k]) * width + cx + DX[k]
             if stamp[nxt] == ant_id:
                 continue
-            detour = max(_COST[k] + h[nxt] - h[c], 0.0)
+            detour = max(COST[k] + h[nxt] - h[c], 0.0)
             weight = (1.0 / (1.0 + detour)) ** beta
             if alpha != 0.0:
                 weight *= tau[nxt] ** alpha
@@ -333,8 +142,8 @@ def _walk(free, width, height, start, goal, h, tau, alpha, beta, rng, stamp, ant
             if n == 0:
                 return 0
             continue
-        chosen = _roulette(weights, total, rng)
-        nxt = (cy + _DY[chosen]) * width + cx + _DX[chosen]
+        chosen = roulette(weights, total, rng)
+        nxt = (cy + DY[chosen]) * width + cx + DX[chosen]
         stamp[nxt] = ant_id
         tour[n] = nxt
         n += 1
@@ -363,16 +172,16 @@ def _colony_iteration(free, width, height, start, goal, h, tau, alpha, beta, ant
         if local_search and not out_of_time:
             for _pass in range(3):
                 before = n
-                length_before = _tour_length(tour, n, width)
-                shortened = _shorten(tour, n, free, width, height, best, prev, form, out,
+                length_before = tour_length(tour, n, width)
+                shortened = shorten(tour, n, free, width, height, best, prev, form, out,
                                      where, work, deadline)
                 if shortened < 0:
                     out_of_time = True
                     break
                 n = shortened
-                if n == before and _tour_length(tour, n, width) >= length_before - _EPS:
+                if n == before and tour_length(tour, n, width) >= length_before - _EPS:
                     break
-        length = _tour_length(tour, n, width)
+        length = tour_length(tour, n, width)
         if length < best_length - _EPS:
             best_length = length
             best_n = n
@@ -382,22 +191,6 @@ def _colony_iteration(free, width, height, start, goal, h, tau, alpha, beta, ant
             break
     return best_length, best_n, out_of_time
 
-
-@njit(cache=True, nogil=True)
-def _update_pheromone(tau, rho, tour, n, length, tau_ratio):
-    """Eq. 3.32 evaporation, eq. 3.33 deposit 1/L on the best tour, MMAS clamping."""
-    tau_max = 1.0 / (rho * length)
-    tau_min = tau_max / tau_ratio
-    for k in range(tau.size):
-        tau[k] *= 1.0 - rho
-    deposit = 1.0 / length
-    for k in range(n):
-        tau[tour[k]] += deposit
-    for k in range(tau.size):
-        if tau[k] > tau_max:
-            tau[k] = tau_max
-        elif tau[k] < tau_min:
-            tau[k] = tau_min
 
 
 def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | None = None,
@@ -455,7 +248,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
             stall += 1
         if iteration == 0:
             tau[:] = 1.0 / (params.rho * best_length)  # MMAS: start at tau_max
-        _update_pheromone(tau, params.rho, best_tour, len(best_tour), best_length,
+        update_pheromone(tau, params.rho, best_tour, len(best_tour), best_length,
                           params.tau_ratio)
         history.append(best_length * grid.resolution)
         if best_length <= lower_bound + _EPS:
@@ -477,11 +270,10 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
 
 
 if __name__ == '__main__':
-    from wmr_planner.config import DEFAULT_ROBOT_RADIUS
-    from wmr_planner.maps import thesis_scenario
+    from wmr_planner.maps import THESIS_ROBOT_RADIUS, thesis_scenario
 
     scenario = thesis_scenario()
-    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=DEFAULT_ROBOT_RADIUS)
+    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=THESIS_ROBOT_RADIUS)
     result = plan(planning_grid, planning_grid.world_to_cell(*scenario.start),
                   planning_grid.world_to_cell(*scenario.goal), seed=1)
     print(f'ACO: {result.length:.4f} m in {len(result.cells)} cells, {result.iterations} '

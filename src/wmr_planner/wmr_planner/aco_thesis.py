@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from wmr_planner.aco import _COST, _DX, _DY, _can_step, _roulette, seed_state
+from wmr_planner.colony import COST, DX, DY, can_step, roulette, seed_state
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import Cell, PlanningGrid
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
@@ -94,9 +94,9 @@ def _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps, stay, 
         members = 0  # |N|
         for k in range(8):
             phi[k] = -1.0  # marks "not in N"
-            if _can_step(free, width, height, cx, cy, _DX[k], _DY[k]):
+            if can_step(free, width, height, cx, cy, DX[k], DY[k]):
                 phi[k] = 0.0
-                local += tau[(cy + _DY[k]) * width + cx + _DX[k]]
+                local += tau[(cy + DY[k]) * width + cx + DX[k]]
                 members += 1
         phi[8] = -1.0
         if stay:
@@ -108,22 +108,22 @@ def _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps, stay, 
             if phi[k] < 0.0:
                 phi[k] = 0.0
                 continue
-            cell = c if k == 8 else (cy + _DY[k]) * width + cx + _DX[k]
+            cell = c if k == 8 else (cy + DY[k]) * width + cx + DX[k]
             share = tau[cell] / local if local > 0.0 else 1.0 / members
             if k == 8:
                 value = share  # staying: zero step, zero dot product
             else:
-                dot = (_DX[k] * ux + _DY[k] * uy) / _COST[k]
+                dot = (DX[k] * ux + DY[k] * uy) / COST[k]
                 value = share + alpha * dot  # eq. 3.31
             phi[k] = max(value, 0.0)
             total += phi[k]
         if total <= 0.0:
             return 0, np.inf  # walled in: no admissible move
-        chosen = _roulette(phi, total, rng)
+        chosen = roulette(phi, total, rng)
         if chosen == 8:
             continue  # stayed: a step spent, no length, nothing appended
-        c = (cy + _DY[chosen]) * width + cx + _DX[chosen]
-        length += _COST[chosen]
+        c = (cy + DY[chosen]) * width + cx + DX[chosen]
+        length += COST[chosen]
         tour[n] = c
         n += 1
         if c == goal:
@@ -221,11 +221,10 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams
 
 
 if __name__ == '__main__':
-    from wmr_planner.config import DEFAULT_ROBOT_RADIUS
-    from wmr_planner.maps import thesis_scenario
+    from wmr_planner.maps import THESIS_ROBOT_RADIUS, thesis_scenario
 
     scenario = thesis_scenario()
-    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=DEFAULT_ROBOT_RADIUS)
+    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=THESIS_ROBOT_RADIUS)
     result = plan(planning_grid, planning_grid.world_to_cell(*scenario.start),
                   planning_grid.world_to_cell(*scenario.goal), seed=1)
     print(f'thesis ACO: {result.length:.4f} m in {len(result.cells)} cells '

@@ -105,11 +105,10 @@ def _result(grid: PlanningGrid, parent: dict[int, int], goal_index: int, length_
 
 
 if __name__ == '__main__':
-    from wmr_planner.config import DEFAULT_ROBOT_RADIUS
-    from wmr_planner.maps import thesis_scenario
+    from wmr_planner.maps import THESIS_ROBOT_RADIUS, thesis_scenario
 
     scenario = thesis_scenario()
-    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=DEFAULT_ROBOT_RADIUS)
+    planning_grid = PlanningGrid(scenario.occupancy, robot_radius=THESIS_ROBOT_RADIUS)
     result = plan(planning_grid, planning_grid.world_to_cell(*scenario.start),
                   planning_grid.world_to_cell(*scenario.goal))
     print(f'A*: {result.length:.4f} m in {len(result.cells)} cells, '

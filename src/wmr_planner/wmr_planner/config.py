@@ -18,13 +18,13 @@ from wmr_planner.aco_thesis import ThesisAcoParams
 from wmr_planner.astar import AstarParams
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
-from wmr_planner.maps import load_map_yaml, thesis_scenario
+from wmr_planner.maps import THESIS_ROBOT_RADIUS, load_map_yaml, thesis_scenario
 from wmr_planner.planning import PLANNERS
 
 __all__ = ['PARAMETERS', 'Parameter', 'PlannerConfig', 'build_config', 'build_grid',
            'check_size', 'default_values', 'planning_grid']
 
-DEFAULT_ROBOT_RADIUS = 0.4  # [m] half the ~0.5 m wheel separation plus a margin
+DEFAULT_ROBOT_RADIUS = THESIS_ROBOT_RADIUS  # [m] half the ~0.5 m wheel separation plus a margin
 
 
 @dataclass(frozen=True)

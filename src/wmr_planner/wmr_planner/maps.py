@@ -58,6 +58,8 @@ THESIS_RADIUS_RANGE = (1.0, 2.5)  # [m]
 ENDPOINT_CLEARANCE = 1.5  # [m]
 # Robot radius [m] under which thesis scenarios are guaranteed solvable.
 THESIS_CHECK_RADIUS = 0.5
+# [m] the planner's default robot_radius: half the ~0.5 m wheel separation plus a margin
+THESIS_ROBOT_RADIUS = 0.4
 
 
 # --- Nav2 map_server ----------------------------------------------------------------------
