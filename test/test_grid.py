@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_astar import networkx_grid
 
-from wmr_planner.errors import InvalidMap
+from wmr_planner.errors import InvalidMap, PlannerTimedOut
 from wmr_planner.grid import (
     FREE,
     OCCUPIED,
@@ -21,6 +21,7 @@ from wmr_planner.grid import (
     octile_distance,
     path_length,
 )
+from wmr_planner.result import Budget
 
 CORE_MODULES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
                 'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',
@@ -107,6 +108,70 @@ def test_inflation_matches_the_definition_on_random_maps(radius_cells: float) ->
     lethal = rng.random((17, 23)) < 0.08
     grid = PlanningGrid.from_lethal(lethal, resolution=0.05, robot_radius=radius_cells * 0.05)
     np.testing.assert_array_equal(grid.blocked, _brute_force_inflation(lethal, radius_cells))
+
+
+@pytest.mark.parametrize('shape,radius_cells', [((6, 40), 8.0), ((1, 30), 3.7), ((25, 1), 2.2),
+                                                ((9, 11), 40.0), ((13, 17), 6.5)])
+def test_inflation_radius_larger_than_the_map(shape, radius_cells: float) -> None:
+    """Issue 16 D3: a radius of more cells than the map has rows or columns (a 40 x 6 map of
+    0.05 m with robot_radius 0.4 m crashed the old per-offset inflation)."""
+    rng = np.random.default_rng(int(radius_cells * 10) + shape[0])
+    lethal = rng.random(shape) < 0.03
+    lethal.flat[int(rng.integers(0, lethal.size))] = True
+    grid = PlanningGrid.from_lethal(lethal, resolution=0.05, robot_radius=radius_cells * 0.05)
+    np.testing.assert_array_equal(grid.blocked, _brute_force_inflation(lethal, radius_cells))
+    np.testing.assert_array_equal(grid.free_mask, (~grid.blocked).ravel())
+
+
+def test_inflation_at_the_exact_boundary_radius() -> None:
+    """A centre exactly robot_radius from a lethal square is free: the semantics of the mission's
+    clearance (distance >= robot_radius), with the same 1e-9 cell tolerance as before."""
+    lethal = np.zeros((9, 9), dtype=bool)
+    lethal[4, 4] = True
+    for radius, count in [(1.5, 9), (1.5 + 2e-9, 13), (math.hypot(1.5, 0.5), 13),
+                          (math.hypot(1.5, 0.5) + 2e-9, 21), (2.5, 25), (2.5 + 2e-9, 29)]:
+        assert PlanningGrid.from_lethal(lethal, robot_radius=radius).blocked.sum() == count, radius
+
+
+def test_inflation_is_independent_of_the_radius_in_cells() -> None:
+    """Issue 16 D4: 900 cells of radius around one obstacle on 1000 x 1000 cells (robot_radius
+    0.9 m at 1 mm) is two passes over the map, not a loop over the 900^2 offsets; every cell
+    whose centre is within 900 cells of the obstacle's square is blocked."""
+    data = np.zeros((1000, 1000), dtype=np.int8)
+    data[500, 500] = OCCUPIED
+    grid = PlanningGrid(OccupancyGrid(data, 0.001), robot_radius=0.9)
+    iy, ix = np.mgrid[0:1000, 0:1000]
+    gap = np.hypot(np.maximum(np.abs(ix - 500) - 0.5, 0), np.maximum(np.abs(iy - 500) - 0.5, 0))
+    np.testing.assert_array_equal(grid.blocked, gap < 900 - 1e-9)
+
+
+def test_map_preparation_runs_under_the_budget() -> None:
+    """Inflation and region labelling stop with TIMEOUT when the budget is spent or the stop
+    callable says so; nothing half-built is kept."""
+    data = np.zeros((600, 700), dtype=np.int8)
+    data[::20, ::15] = OCCUPIED
+    occupancy = OccupancyGrid(data, 0.05)
+    with pytest.raises(PlannerTimedOut, match='inflating the map by robot_radius ran out of time'):
+        PlanningGrid(occupancy, robot_radius=0.3, budget=Budget(time_limit=0.0))
+    with pytest.raises(PlannerTimedOut, match='inflating the map by robot_radius was stopped'):
+        PlanningGrid(occupancy, robot_radius=0.3, budget=Budget(should_stop=lambda: True))
+    grid = PlanningGrid(occupancy, robot_radius=0.3)
+    with pytest.raises(PlannerTimedOut, match='labelling the connected regions'):
+        grid.prepare(Budget(should_stop=lambda: True))
+    grid.prepare(Budget(time_limit=60.0))
+    assert grid.components.max() >= 0
+
+
+def test_region_labels_are_numbered_in_row_major_order() -> None:
+    """Region k is the k-th region met scanning rows from the bottom (as a BFS from each unseen
+    free cell in that order numbers them); 8-neighbours across a blocked corner are separate."""
+    lethal = np.array([[0, 1, 0, 1],
+                       [1, 0, 1, 0],
+                       [0, 0, 1, 0]], dtype=bool)
+    labels = PlanningGrid.from_lethal(lethal).components
+    np.testing.assert_array_equal(labels, [[0, -1, 1, -1],
+                                           [-1, 2, -1, 3],
+                                           [2, 2, -1, 3]])
 
 
 def test_planning_grid_rejects_bad_settings() -> None:

@@ -17,13 +17,16 @@ free), so reachability is 4-connectivity of the free cells.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from functools import cached_property
+import threading
+from collections.abc import Callable
+from dataclasses import InitVar, dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 from wmr_planner.errors import InvalidMap
+from wmr_planner.result import CLOCK_EVERY, SLICE, Budget, spend
 
 __all__ = [
     'FREE',
@@ -149,65 +152,253 @@ class OccupancyGrid:
         return np.asarray(self.origin) + (cells + 0.5) * self.resolution
 
 
-def inflate(lethal: np.ndarray, radius_cells: float) -> np.ndarray:
-    """Cells whose centre is closer than ``radius_cells`` to the square of a lethal cell.
+# --- inflation: exact, O(cells) whatever the radius -----------------------------------------
+#
+# A cell is blocked when hypot(g(|dx|), g(|dy|)) < radius_cells - 1e-9 for some lethal cell
+# (dx, dy) away, where g(0) = 0 and g(d) = d - 1/2 is the gap [cells] from a cell centre to the
+# square of a cell d away along one axis. That distance grows with |dx| and |dy| separately, so
+# for one column only its lethal cell nearest in y matters: a first pass finds, per cell, the
+# vertical distance v to the nearest lethal cell of its column (two sweeps, up and down); a
+# lethal cell at vertical distance v blocks the row interval [ix - w(v), ix + w(v)], w(v) the
+# largest dx that still blocks, and a left and a right sweep per row take the union of those
+# intervals. Two passes over the map, no loop over the radius: the same result as ORing every
+# offset of the disc (the definition, which the tests check by brute force), in O(cells).
 
-    The distance from a cell centre to the square of the cell ``(dx, dy)`` away is
-    ``hypot(max(|dx| - 0.5, 0), max(|dy| - 0.5, 0))`` [cells]; every offset below the radius is
-    ORed in, so the result is exact, not a disc approximation.
-    """
-    blocked = lethal.copy()
-    if radius_cells <= 0.5 + 1e-9 or not lethal.any():
-        return blocked  # the nearest square of another cell is 0.5 cells from any centre
-    height, width = lethal.shape
-    reach = int(math.ceil(radius_cells + 0.5))
-    for dy in range(-reach, reach + 1):
-        for dx in range(-reach, reach + 1):
-            gap = math.hypot(max(abs(dx) - 0.5, 0.0), max(abs(dy) - 0.5, 0.0))
-            if (dx == 0 and dy == 0) or gap >= radius_cells - 1e-9:
-                continue  # a centre exactly robot_radius away is free (up to rounding)
-            # blocked[y, x] |= lethal[y + dy, x + dx] wherever both are inside the map
-            ys = slice(max(0, -dy), min(height, height - dy))
-            yl = slice(max(0, dy), min(height, height + dy))
-            xs = slice(max(0, -dx), min(width, width - dx))
-            xl = slice(max(0, dx), min(width, width + dx))
-            blocked[ys, xs] |= lethal[yl, xl]
-    return blocked
+_RADIUS_TOLERANCE = 1e-9  # [cells] a centre exactly robot_radius away is free (up to rounding)
 
 
 @njit(cache=True, nogil=True)
-def _label_components(blocked: np.ndarray) -> np.ndarray:
-    """4-connected component labels of the free cells (blocked cells get -1)."""
+def _axis_gap(d) -> float:
+    """[cells] from a cell centre to the square of the cell d cells away along one axis."""
+    return d - 0.5 if d >= 1 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _widest_blocking_offset(vertical_gap: float, limit: float, most: int) -> int:
+    """Largest dx in 0..most with hypot(gap(dx), vertical_gap) < limit (-1: none)."""
+    if not math.hypot(0.0, vertical_gap) < limit:
+        return -1
+    room = limit * limit - vertical_gap * vertical_gap
+    d = int(min(math.floor(math.sqrt(max(room, 0.0)) + 0.5), float(most)))
+    while d > 0 and not math.hypot(_axis_gap(d), vertical_gap) < limit:
+        d -= 1
+    while d < most and math.hypot(_axis_gap(d + 1), vertical_gap) < limit:
+        d += 1
+    return d
+
+
+@njit(cache=True, nogil=True)
+def _blocking_widths(widths, limit, width, v, slice_end, work) -> int:
+    """w(v) = widths[v] from row distance ``v`` on, until no lethal cell that far can block.
+    Returns the next v to do, or -(reach + 1) when done (reach = rows a lethal cell blocks)."""
+    while v < widths.size:
+        w = _widest_blocking_offset(_axis_gap(v), limit, width)
+        if w < 0:
+            return -(v + 1)
+        widths[v] = w
+        v += 1
+        if spend(work, 64, slice_end):
+            return v
+    return -(v + 1)
+
+
+@njit(cache=True, nogil=True)
+def _lethal_rows_upwards(data, threshold, allow_unknown, lethal, below, reach, row,
+                         slice_end, work) -> int:
+    """Rows from ``row`` up: lethal cells, and ``below`` = rows to the nearest lethal cell at or
+    below in the same column (capped at ``reach``). Returns the next row to do."""
+    height, width = data.shape
+    while row < height:
+        for ix in range(width):
+            value = data[row, ix]
+            is_lethal = value >= threshold or (value == -1 and not allow_unknown)
+            lethal[row, ix] = is_lethal
+            if is_lethal:
+                below[row, ix] = 0
+            elif row > 0:
+                below[row, ix] = min(below[row - 1, ix] + 1, reach)
+            else:
+                below[row, ix] = reach
+        row += 1
+        if spend(work, width, slice_end):
+            break
+    return row
+
+
+@njit(cache=True, nogil=True)
+def _blocked_rows_downwards(lethal, below, above, widths, blocked, free, row, slice_end,
+                            work) -> int:
+    """Rows from ``row`` down to 0: the vertical distance to the nearest lethal cell of the
+    column (``below`` from the first pass, ``above`` carried from the row above), then the
+    union of the row intervals those cells block. Returns the next row to do (-1: done)."""
+    height, width = lethal.shape
+    reach = widths.size
+    while row >= 0:
+        for ix in range(width):
+            if lethal[row, ix]:
+                above[ix] = 0
+            elif row < height - 1:
+                above[ix] = min(above[ix] + 1, reach)
+            else:
+                above[ix] = reach
+            below[row, ix] = min(below[row, ix], above[ix])  # now the nearest either way
+        furthest = -1  # rightmost cell the intervals seen so far reach
+        for ix in range(width):
+            v = below[row, ix]
+            if v < reach:
+                furthest = max(furthest, ix + widths[v])
+            blocked[row, ix] = lethal[row, ix] or furthest >= ix
+        nearest = width  # leftmost cell the intervals to the right reach
+        for ix in range(width - 1, -1, -1):
+            v = below[row, ix]
+            if v < reach:
+                nearest = min(nearest, ix - widths[v])
+            if nearest <= ix:
+                blocked[row, ix] = True
+            free[row * width + ix] = 0 if blocked[row, ix] else 1
+        row -= 1
+        if spend(work, 3 * width, slice_end):
+            break
+    return row
+
+
+def lethal_and_blocked(data: np.ndarray, occupied_threshold: int, allow_unknown: bool,
+                       radius_cells: float, budget: Budget | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lethal, blocked, free mask) of an occupancy array, blocked = lethal inflated by
+    ``radius_cells``; in slices under ``budget`` (PlannerTimedOut when it runs out)."""
+    budget = budget or Budget()
+    height, width = data.shape
+    work = np.full(1, CLOCK_EVERY, dtype=np.int64)
+    widths = np.empty(height, dtype=np.int64)
+    v = 0
+    while v >= 0:
+        v = _blocking_widths(widths, radius_cells - _RADIUS_TOLERANCE, width, v,
+                             budget.slice_end(), work)
+        budget.check('inflating the map by robot_radius')
+    widths = widths[:-v - 1]
+    lethal = np.empty((height, width), dtype=np.bool_)
+    blocked = np.empty((height, width), dtype=np.bool_)
+    free = np.empty(height * width, dtype=np.uint8)
+    below = np.empty((height, width), dtype=np.int32)
+    above = np.empty(width, dtype=np.int32)
+    row = 0
+    while row < height:
+        row = _lethal_rows_upwards(data, occupied_threshold, allow_unknown, lethal, below,
+                                   widths.size, row, budget.slice_end(), work)
+        budget.check('inflating the map by robot_radius')
+    row = height - 1
+    while row >= 0:
+        row = _blocked_rows_downwards(lethal, below, above, widths, blocked, free, row,
+                                      budget.slice_end(), work)
+        budget.check('inflating the map by robot_radius')
+    return lethal, blocked, free
+
+
+def inflate(lethal: np.ndarray, radius_cells: float) -> np.ndarray:
+    """Cells whose centre is closer than ``radius_cells`` to the square of a lethal cell."""
+    data = np.where(np.asarray(lethal, dtype=bool), OCCUPIED, FREE).astype(np.int8)
+    return lethal_and_blocked(data, OCCUPIED, True, radius_cells)[1]
+
+
+# --- connected regions: runs of free cells joined by union-find, O(cells) ------------------
+
+@njit(cache=True, nogil=True)
+def _root(parent, label) -> int:
+    root = label
+    while parent[root] != root:
+        root = parent[root]
+    while parent[label] != root:  # path compression
+        parent[label], label = root, parent[label]
+    return root
+
+
+@njit(cache=True, nogil=True)
+def _label_runs(blocked, labels, parent, count, row, slice_end, work):
+    """Provisional labels for rows from ``row``: one per run of free cells, joined with every
+    run it touches in the row below (4-connectivity). Returns (next row, count, parent)."""
     height, width = blocked.shape
-    labels = np.full((height, width), -1, dtype=np.int32)
-    queue = np.empty(height * width, dtype=np.int64)
-    label = 0
-    for iy0 in range(height):
-        for ix0 in range(width):
-            if blocked[iy0, ix0] or labels[iy0, ix0] >= 0:
+    while row < height:
+        ix = 0
+        while ix < width:
+            if blocked[row, ix]:
+                labels[row, ix] = -1
+                ix += 1
                 continue
-            labels[iy0, ix0] = label
-            head, tail = 0, 1
-            queue[0] = iy0 * width + ix0
-            while head < tail:
-                index = queue[head]
-                head += 1
-                iy, ix = index // width, index % width
-                for k in range(4):
-                    nx = ix + (1 if k == 0 else -1 if k == 1 else 0)
-                    ny = iy + (1 if k == 2 else -1 if k == 3 else 0)
-                    if 0 <= nx < width and 0 <= ny < height and not blocked[ny, nx] \
-                            and labels[ny, nx] < 0:
-                        labels[ny, nx] = label
-                        queue[tail] = ny * width + nx
-                        tail += 1
-            label += 1
+            if count == parent.size:
+                grown = np.empty(2 * parent.size, dtype=parent.dtype)
+                grown[:count] = parent[:count]
+                parent = grown
+            label = count
+            parent[label] = label
+            count += 1
+            joined = -1
+            while ix < width and not blocked[row, ix]:
+                labels[row, ix] = label
+                touching = labels[row - 1, ix] if row > 0 else -1
+                if touching >= 0 and touching != joined:
+                    a, b = _root(parent, label), _root(parent, touching)
+                    if a != b:
+                        parent[max(a, b)] = min(a, b)
+                    joined = touching
+                ix += 1
+        row += 1
+        if spend(work, width, slice_end):
+            break
+    return row, count, parent
+
+
+@njit(cache=True, nogil=True)
+def _final_labels(labels, parent, compact, next_label, row, slice_end, work):
+    """Rows from ``row``: each free cell's region label, numbered in the order regions first
+    appear in row-major order. Returns (next row, next unused label)."""
+    height, width = labels.shape
+    while row < height:
+        for ix in range(width):
+            label = labels[row, ix]
+            if label < 0:
+                continue
+            root = _root(parent, label)
+            if compact[root] < 0:
+                compact[root] = next_label
+                next_label += 1
+            labels[row, ix] = compact[root]
+        row += 1
+        if spend(work, width, slice_end):
+            break
+    return row, next_label
+
+
+def label_regions(blocked: np.ndarray, budget: Budget | None = None) -> np.ndarray:
+    """(height, width) int32: the 4-connected region of every free cell (0, 1, ... in the order
+    regions first appear row by row), -1 for blocked cells; in slices under ``budget``."""
+    budget = budget or Budget()
+    height, width = blocked.shape
+    labels = np.empty((height, width), dtype=np.int32)
+    parent = np.empty(max(16, height), dtype=np.int32)
+    work = np.full(1, CLOCK_EVERY, dtype=np.int64)
+    row, count = 0, 0
+    while row < height:
+        row, count, parent = _label_runs(blocked, labels, parent, count, row,
+                                         budget.slice_end(), work)
+        budget.check('labelling the connected regions of the map')
+    compact = np.full(max(count, 1), -1, dtype=np.int32)
+    row, next_label = 0, 0
+    while row < height:
+        row, next_label = _final_labels(labels, parent, compact, next_label, row,
+                                        budget.slice_end(), work)
+        budget.check('labelling the connected regions of the map')
     return labels
 
 
 @dataclass(frozen=True, eq=False)
 class PlanningGrid:
     """The grid the planners search: a map, its lethal cells, and those inflated by the robot.
+
+    Building one inflates the map (O(cells) whatever ``robot_radius``), in slices under
+    ``budget`` when one is given (PlannerTimedOut when it runs out). What else depends only on
+    the map (the connected regions, the cluster graph of :mod:`wmr_planner.abstraction`) is
+    built once, by :meth:`prepare` or on first use, and kept with the grid (:meth:`derived`).
 
     Attributes:
         occupancy: the un-inflated map.
@@ -216,27 +407,36 @@ class PlanningGrid:
         allow_unknown: if false, unknown (-1) cells are lethal.
         lethal: (height, width) bool, the map's obstacles.
         blocked: (height, width) bool, ``lethal`` inflated by ``robot_radius``.
+        free_mask: (height * width,) uint8, 1 where a cell is free (not blocked), row-major
+            (flat index ``iy * width + ix``), the form the planners' kernels search.
     """
 
     occupancy: OccupancyGrid
     robot_radius: float = 0.0  # [m]
     occupied_threshold: int = 65
     allow_unknown: bool = False
+    budget: InitVar[Budget | None] = None
     lethal: np.ndarray = field(init=False, repr=False)
     blocked: np.ndarray = field(init=False, repr=False)
+    free_mask: np.ndarray = field(init=False, repr=False)
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, budget: Budget | None) -> None:
         if not math.isfinite(self.robot_radius) or self.robot_radius < 0.0:
             raise InvalidMap('robot_radius must be a finite number >= 0 m, '
                              f'got {self.robot_radius}')
         if not 1 <= self.occupied_threshold <= 100:
             raise InvalidMap(f'occupied_threshold must be in 1..100, got {self.occupied_threshold}')
-        lethal = self.occupancy.lethal(self.occupied_threshold, self.allow_unknown)
-        blocked = inflate(lethal, self.robot_radius / self.occupancy.resolution)
-        for array in (lethal, blocked):
+        lethal, blocked, free = lethal_and_blocked(
+            self.occupancy.data, self.occupied_threshold, self.allow_unknown,
+            self.robot_radius / self.occupancy.resolution, budget)
+        for array in (lethal, blocked, free):
             array.setflags(write=False)
         object.__setattr__(self, 'lethal', lethal)
         object.__setattr__(self, 'blocked', blocked)
+        object.__setattr__(self, 'free_mask', free)
+        object.__setattr__(self, '_derived', {})
+        object.__setattr__(self, '_derived_lock', threading.Lock())
+        object.__setattr__(self, '_building', {})
 
     @classmethod
     def from_lethal(cls, lethal: np.ndarray, resolution: float = 1.0,
@@ -258,6 +458,10 @@ class PlanningGrid:
     def resolution(self) -> float:
         return self.occupancy.resolution
 
+    @property
+    def cells(self) -> int:
+        return self.width * self.height
+
     def contains_cell(self, cell: Cell) -> bool:
         return self.occupancy.contains_cell(cell)
 
@@ -271,26 +475,55 @@ class PlanningGrid:
     def cell_to_world(self, cell: Cell) -> tuple[float, float]:
         return self.occupancy.cell_to_world(cell)
 
-    @cached_property
-    def free_mask(self) -> np.ndarray:
-        """(height * width,) uint8, read-only: 1 where a cell is free (not blocked), row-major
-        (flat index ``iy * width + ix``), the form the planners' kernels search."""
-        free = np.ascontiguousarray((~self.blocked).ravel(), dtype=np.uint8)
-        free.setflags(write=False)
-        return free
-
     def flat_to_cells(self, indices: np.ndarray) -> np.ndarray:
         """(n, 2) cells (ix, iy) of row-major flat indices ``iy * width + ix``."""
         return np.stack([indices % self.width, indices // self.width], axis=1)
 
-    @cached_property
+    def derived(self, key, build: Callable[[], Any], budget: Budget | None = None):
+        """What ``build()`` returns, built once per grid and ``key`` and then kept.
+
+        Concurrent callers of one key wait for the first one's build (polling ``budget``,
+        PlannerTimedOut when it runs out); a build that raises is not kept."""
+        budget = budget or Budget()
+        while True:
+            with self._derived_lock:
+                if key in self._derived:
+                    return self._derived[key]
+                pending = self._building.get(key)
+                if pending is None:
+                    pending = self._building[key] = threading.Event()
+                    mine = True
+                else:
+                    mine = False
+            if mine:
+                try:
+                    value = build()
+                    with self._derived_lock:
+                        self._derived[key] = value
+                    return value
+                finally:
+                    with self._derived_lock:
+                        del self._building[key]
+                    pending.set()
+            while not pending.wait(SLICE):
+                budget.check('waiting for another request to prepare the map')
+
+    def prepare(self, budget: Budget | None = None) -> None:
+        """Build the connected regions now (in slices under ``budget``) if not yet built."""
+        self.derived('components', lambda: _read_only(label_regions(self.blocked, budget)),
+                     budget)
+
+    @property
     def components(self) -> np.ndarray:
         """(height, width) int32 label of each free cell's connected region, -1 if blocked."""
-        labels = _label_components(np.ascontiguousarray(self.blocked))
-        labels.setflags(write=False)
-        return labels
+        return self.derived('components', lambda: _read_only(label_regions(self.blocked)))
 
     def connected(self, a: Cell, b: Cell) -> bool:
         """Whether an 8-connected path without corner cutting joins free cells a and b."""
         label = self.components[a[1], a[0]]
         return bool(label >= 0 and label == self.components[b[1], b[0]])
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array

@@ -10,11 +10,18 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, objmode
 
-__all__ = ['CLOCK_EVERY', 'Budget', 'PlanResult', 'spend']
+from wmr_planner.errors import PlannerTimedOut
+
+__all__ = ['CLOCK_EVERY', 'SLICE', 'Budget', 'PlanResult', 'spend']
 
 # Work units (inner-loop steps of a compiled kernel) between two clock reads in :func:`spend`:
 # about a millisecond of work, so a deadline is overrun by about that much.
 CLOCK_EVERY = 1 << 18
+# [s] longest a compiled kernel runs before it returns to Python, which then polls the stop
+# callable (and lets signal handlers run): long work is done in slices of at most this.
+SLICE = 0.02
+
+_REASONS = {'time_limit': 'ran out of time', 'stopped': 'was stopped'}
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +79,18 @@ class Budget:
         if self.should_stop is not None and self.should_stop():
             return 'stopped'
         return None
+
+    def slice_end(self) -> float:
+        """perf_counter() value at which a kernel slice returns: the deadline or SLICE away."""
+        return min(self.deadline, time.perf_counter() + SLICE)
+
+    def check(self, doing: str) -> None:
+        """Raise PlannerTimedOut ('<doing> ran out of time after ... s') if planning must end.
+
+        Called between the slices of long work (map preparation, search)."""
+        reason = self.exhausted()
+        if reason:
+            raise PlannerTimedOut(f'{doing} {_REASONS[reason]} after {self.elapsed():.3f} s')
 
 
 @njit(cache=True, nogil=True)
