@@ -2,27 +2,35 @@
 
 Octile heuristic (admissible and consistent for moves of cost 1 and sqrt(2)), diagonal moves
 only when both orthogonal neighbours are free (no corner cutting), as in :mod:`grid`. Ties on
-f are broken towards the goal (smaller h), which does not change the optimal length.
+f are broken towards the goal (smaller h), then by the smaller cell index, which does not
+change the optimal length.
+
+The search is a numba kernel over arrays (cost so far, parent, closed flag per cell; a binary
+heap of (f, h, cell) for the open list, with lazy deletion): 13 bytes per map cell and 32 per
+open entry, allocated per request. It runs in slices (:data:`~wmr_planner.result.SLICE`) so
+the budget's stop callable is polled, and stops at the deadline.
 
     python -m wmr_planner.astar   # plans on the default thesis scenario and prints the path
 """
 
 from __future__ import annotations
 
-import heapq
-import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from wmr_planner.colony import COST, DX, DY, can_step
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
-from wmr_planner.grid import MOTIONS, Cell, PlanningGrid, octile_distance
-from wmr_planner.result import Budget, PlanResult
+from wmr_planner.grid import SQRT2, Cell, PlanningGrid, octile_distance
+from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
 
 __all__ = ['AstarParams', 'plan']
 
 NAME = 'astar'
-_CHECK_EVERY = 256  # expansions between budget checks
+
+# kernel states
+_SEARCHING, _FOUND, _EXHAUSTED, _LIMIT = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -30,6 +38,132 @@ class AstarParams:
     """max_iterations: most node expansions before giving up (None = no limit)."""
 
     max_iterations: int | None = None
+
+
+# The open list: a binary heap of (f, h, cell) entries packed 4 floats apart in one float64
+# array (a cell index below 2^53 is exact as a float), so one entry is one cache access.
+_ENTRY = 4
+
+
+@njit(cache=True, nogil=True)
+def _before(heap, k, f, h, index) -> bool:
+    """Heap order: the entry at slot k comes before (f, h, index): f, then h, then cell."""
+    at = _ENTRY * k
+    if heap[at] != f:
+        return heap[at] < f
+    if heap[at + 1] != h:
+        return heap[at + 1] < h
+    return heap[at + 2] < index
+
+
+@njit(cache=True, nogil=True)
+def _move(heap, to, source) -> None:
+    a, b = _ENTRY * to, _ENTRY * source
+    heap[a], heap[a + 1], heap[a + 2] = heap[b], heap[b + 1], heap[b + 2]
+
+
+@njit(cache=True, nogil=True)
+def _push(heap, size, f, h, index):
+    """Add (f, h, index); returns the heap (grown if full) and the new size."""
+    if _ENTRY * size == heap.size:
+        grown = np.empty(2 * heap.size)
+        grown[:heap.size] = heap
+        heap = grown
+    k = size  # the hole moves up while its parent comes after the new entry
+    while k > 0:
+        up = (k - 1) // 2
+        if _before(heap, up, f, h, index):
+            break
+        _move(heap, k, up)
+        k = up
+    at = _ENTRY * k
+    heap[at], heap[at + 1], heap[at + 2] = f, h, index
+    return heap, size + 1
+
+
+@njit(cache=True, nogil=True)
+def _pop(heap, size) -> int:
+    """Remove the first entry and return its cell (the caller shrinks the size by one)."""
+    first = int(heap[2])
+    size -= 1
+    last = _ENTRY * size  # the last entry refills the hole left at the top
+    f, h, index = heap[last], heap[last + 1], heap[last + 2]
+    k = 0
+    while True:
+        child = 2 * k + 1
+        if child >= size:
+            break
+        other = child + 1
+        if other < size and _before(heap, other, heap[_ENTRY * child],
+                                    heap[_ENTRY * child + 1], heap[_ENTRY * child + 2]):
+            child = other
+        if not _before(heap, child, f, h, index):
+            break
+        _move(heap, k, child)
+        k = child
+    if size > 0:
+        at = _ENTRY * k
+        heap[at], heap[at + 1], heap[at + 2] = f, h, index
+    return first
+
+
+@njit(cache=True, nogil=True)
+def _octile_to(ix, iy, gx, gy) -> float:
+    dx, dy = abs(ix - gx), abs(iy - gy)
+    return max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy)
+
+
+@njit(cache=True, nogil=True)
+def _search(free, width, height, goal, g_cost, parent, closed, heap, size, expansions, limit,
+            slice_end, work):
+    """Expand until the goal is popped, the open list empties, ``limit`` expansions (-1: no
+    limit) are used, or the slice ends. Returns (state, heap, size, expansions)."""
+    gx, gy = goal % width, goal // width
+    while size > 0:
+        index = _pop(heap, size)
+        size -= 1
+        if closed[index]:
+            continue
+        closed[index] = 1
+        if index == goal:
+            return _FOUND, heap, size, expansions
+        expansions += 1
+        if limit >= 0 and expansions > limit:
+            return _LIMIT, heap, size, expansions
+        ix, iy = index % width, index // width
+        g = g_cost[index]
+        for k in range(8):
+            if not can_step(free, width, height, ix, iy, DX[k], DY[k]):
+                continue
+            nx, ny = ix + DX[k], iy + DY[k]
+            neighbour = ny * width + nx
+            if closed[neighbour]:
+                continue
+            tentative = g + COST[k]
+            if tentative < g_cost[neighbour]:
+                g_cost[neighbour] = tentative
+                parent[neighbour] = index
+                h = _octile_to(nx, ny, gx, gy)
+                heap, size = _push(heap, size, tentative + h, h, neighbour)
+        if spend(work, 8, slice_end):
+            return _SEARCHING, heap, size, expansions
+    return _EXHAUSTED, heap, size, expansions
+
+
+@njit(cache=True, nogil=True)
+def _trace(parent, goal, width):
+    """Cells (n, 2) as (ix, iy) from the start to ``goal`` along ``parent`` (-1 at the start)."""
+    n = 1
+    index = goal
+    while parent[index] >= 0:
+        index = parent[index]
+        n += 1
+    cells = np.empty((n, 2), dtype=np.int64)
+    index = goal
+    for k in range(n - 1, -1, -1):
+        cells[k, 0], cells[k, 1] = index % width, index // width
+        index = parent[index]
+    return cells
 
 
 def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | None = None,
@@ -43,65 +177,37 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
     params = params or AstarParams()
     budget = budget or Budget()
     width, height = grid.width, grid.height
-    free = grid.free_mask.tolist()
     start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
-    g_cost = {start_index: 0.0}
-    parent = {start_index: -1}
-    closed = bytearray(width * height)
-    motions = [(int(dx), int(dy), float(cost)) for dx, dy, cost in MOTIONS]
-    open_heap = [(octile_distance(start, goal), 0.0, start_index)]
+    g_cost = np.full(width * height, np.inf)
+    parent = np.full(width * height, -1, dtype=np.int32)
+    closed = np.zeros(width * height, dtype=np.uint8)
+    g_cost[start_index] = 0.0
+    heap, size = _push(np.empty(_ENTRY * 1024), 0, octile_distance(start, goal),
+                       octile_distance(start, goal), start_index)
     expansions = 0
-    limit = params.max_iterations
-    while open_heap:
-        _f, h, index = heapq.heappop(open_heap)
-        if closed[index]:
-            continue
-        closed[index] = 1
-        if index == goal_index:
-            return _result(grid, parent, goal_index, g_cost[goal_index], expansions, budget)
-        expansions += 1
-        if limit is not None and expansions > limit:
-            raise NoValidPath(f'A* used its max_iterations={limit} expansions without '
-                              'reaching the goal')
-        if expansions % _CHECK_EVERY == 0:
-            reason = budget.exhausted()
-            if reason:
-                raise PlannerTimedOut(f'A* {_REASON[reason]} after {expansions} expansions '
-                                      f'({budget.elapsed():.3f} s) before reaching the goal')
-        ix, iy = index % width, index // width
-        g = g_cost[index]
-        for dx, dy, cost in motions:
-            nx, ny = ix + dx, iy + dy
-            if not (0 <= nx < width and 0 <= ny < height):
-                continue
-            neighbour = ny * width + nx
-            if closed[neighbour] or not free[neighbour]:
-                continue
-            if dx and dy and not (free[iy * width + nx] and free[ny * width + ix]):
-                continue  # no corner cutting
-            tentative = g + cost
-            if tentative < g_cost.get(neighbour, math.inf):
-                g_cost[neighbour] = tentative
-                parent[neighbour] = index
-                h = octile_distance((nx, ny), goal)
-                heapq.heappush(open_heap, (tentative + h, h, neighbour))
-    raise NoValidPath(f'A* exhausted the reachable cells ({expansions} expansions): '
-                      'the goal is not reachable from the start')
+    limit = -1 if params.max_iterations is None else params.max_iterations
+    work = np.full(1, CLOCK_EVERY, dtype=np.int64)
+    state = _SEARCHING
+    while state == _SEARCHING:
+        reason = budget.exhausted()
+        if reason:
+            raise PlannerTimedOut(f'A* {_REASON[reason]} after {expansions} expansions '
+                                  f'({budget.elapsed():.3f} s) before reaching the goal')
+        state, heap, size, expansions = _search(
+            grid.free_mask, width, height, goal_index, g_cost, parent, closed, heap, size,
+            expansions, limit, budget.slice_end(), work)
+    if state == _LIMIT:
+        raise NoValidPath(f'A* used its max_iterations={limit} expansions without '
+                          'reaching the goal')
+    if state == _EXHAUSTED:
+        raise NoValidPath(f'A* exhausted the reachable cells ({expansions} expansions): '
+                          'the goal is not reachable from the start')
+    cells = _trace(parent, goal_index, width)
+    return PlanResult(NAME, cells, g_cost[goal_index] * grid.resolution, expansions,
+                      budget.elapsed(), 'goal')
 
 
 _REASON = {'time_limit': 'ran out of time', 'stopped': 'was stopped'}
-
-
-def _result(grid: PlanningGrid, parent: dict[int, int], goal_index: int, length_cells: float,
-            expansions: int, budget: Budget) -> PlanResult:
-    path = []
-    index = goal_index
-    while index != -1:
-        path.append((index % grid.width, index // grid.width))
-        index = parent[index]
-    cells = np.array(path[::-1], dtype=np.int64)
-    return PlanResult(NAME, cells, length_cells * grid.resolution, expansions,
-                      budget.elapsed(), 'goal')
 
 
 if __name__ == '__main__':
