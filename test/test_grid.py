@@ -66,6 +66,26 @@ def test_malformed_grids_are_invalid_maps(values, width, height, resolution, mat
         OccupancyGrid.from_row_major(values, width, height, resolution)
 
 
+def test_far_points_map_to_cells_outside_without_overflow() -> None:
+    """Issue 16 D1: (x - origin) / resolution overflowed to inf and floor(inf) raised
+    OverflowError; any float, however large, maps to a cell outside the map."""
+    grid = OccupancyGrid(np.zeros((4, 5), dtype=np.int8), 0.01, (-2.0, 3.0))
+    for x, y in [(1.7e308, 3.01), (-1.7e308, 3.01), (-1.99, math.inf), (math.nan, 3.01),
+                 (-1.99, -1.7e308), (1e300, 1e300)]:
+        assert not grid.contains_cell(grid.world_to_cell(x, y)), (x, y)
+    assert grid.world_to_cell(-1.995, 3.035) == (0, 3)
+
+
+@pytest.mark.parametrize('origin,resolution,match', [
+    ((-1.7e308, 0.0), 1.0, r'map x extent .* lies beyond the ±1e\+12 m'),
+    ((0.0, 9e11), 1e11, r'map y extent \[9e\+11, 1.3e\+12\] m lies beyond'),
+    ((0.0, 5e11), 1e-6, r'map resolution 1e-06 m is too fine for coordinates near 5e\+11 m'),
+])
+def test_maps_beyond_float_precision_are_invalid(origin, resolution, match) -> None:
+    with pytest.raises(InvalidMap, match=match):
+        OccupancyGrid(np.zeros((4, 4), dtype=np.int8), resolution, origin)
+
+
 def test_non_finite_origin_is_an_invalid_map() -> None:
     with pytest.raises(InvalidMap, match='origin must be two finite numbers'):
         OccupancyGrid(np.zeros((2, 2), dtype=np.int8), 1.0, (math.nan, 0.0))

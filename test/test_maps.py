@@ -164,6 +164,79 @@ def test_unreadable_files_are_invalid_maps(tmp_path: Path) -> None:
         load_map_yaml(write_yaml(tmp_path / 'map.yaml', 'garbage.pgm'))
 
 
+def test_files_that_are_not_bounded_regular_files_are_refused(tmp_path: Path) -> None:
+    """Issue 16 D6: map_yaml /dev/zero read until memory ran out. Devices, FIFOs, directories
+    and files larger than their kind can be are refused from their metadata, unread."""
+    import os
+
+    fifo = tmp_path / 'fifo.yaml'
+    os.mkfifo(fifo)  # opening it for reading would wait for a writer
+    for path in ('/dev/zero', fifo, tmp_path):
+        with pytest.raises(InvalidMap, match='is not a regular file'):
+            load_map_yaml(path)
+        with pytest.raises(InvalidMap, match='is not a regular file'):
+            load_movingai_map(path)
+    (tmp_path / 'huge.yaml').write_bytes(b'#' * (2 << 20))
+    with pytest.raises(InvalidMap, match=r'has 2097152 bytes, more than the 1048576'):
+        load_map_yaml(tmp_path / 'huge.yaml')
+    with pytest.raises(InvalidMap, match="map image '/dev/zero' is not a regular file"):
+        load_map_yaml(write_yaml(tmp_path / 'zero.yaml', '/dev/zero'))
+    # an image file far larger than any image of max_cells pixels can be
+    write_pgm(tmp_path / 'padded.pgm', [[0, 0], [0, 0]])
+    with open(tmp_path / 'padded.pgm', 'ab') as padded:
+        padded.write(b'\0' * (2 << 20))
+    with pytest.raises(InvalidMap, match='more than the 1048608 a map image may have'):
+        load_map_yaml(write_yaml(tmp_path / 'padded.yaml', 'padded.pgm'), max_cells=4)
+
+
+def test_image_headers_that_lie_are_refused(tmp_path: Path) -> None:
+    (tmp_path / 'short.pgm').write_bytes(b'P5\n100 100\n255\n' + bytes(10))  # 10 of 10000
+    with pytest.raises(InvalidMap, match="map image '.*short.pgm' could not be read"):
+        load_map_yaml(write_yaml(tmp_path / 'short.yaml', 'short.pgm'))
+    (tmp_path / 'negative.pgm').write_bytes(b'P5\n-4 3\n255\n' + bytes(12))
+    with pytest.raises(InvalidMap, match='could not be read'):
+        load_map_yaml(write_yaml(tmp_path / 'negative.yaml', 'negative.pgm'))
+    png = tmp_path / 'cut.png'
+    noise = np.random.default_rng(3).integers(0, 256, (40, 40), dtype=np.uint8)
+    Image.fromarray(noise).save(png)  # noise: the pixel data does not compress away
+    png.write_bytes(png.read_bytes()[:200])  # the header promises 40 x 40, the data stops
+    with pytest.raises(InvalidMap, match='could not be read'):
+        load_map_yaml(write_yaml(tmp_path / 'cut.yaml', 'cut.png'))
+
+
+@pytest.mark.parametrize('mode', ['L', 'LA', 'RGB', 'RGBA', 'P', 'I;16', 'grey RGB', 'grey RGBA',
+                                  '1'])
+@pytest.mark.parametrize('rule', [dict(), dict(negate=1), dict(mode='scale'),
+                                  dict(mode='raw'), dict(mode='scale', negate=1)])
+def test_every_image_mode_decodes_as_the_float_rule(tmp_path: Path, mode: str, rule) -> None:
+    """The loader's lookup tables and row bands give, pixel for pixel, the float rule of
+    image_to_occupancy applied to the whole image (nav2_map_server's rule, tested above)."""
+    from wmr_planner.maps import _read_image, image_to_occupancy
+
+    rng = np.random.default_rng(len(mode) + 7 * len(rule))
+    shape = (37, 23)
+    if mode.startswith('grey'):
+        grey = rng.integers(0, 256, shape, dtype=np.uint8)
+        channels = [grey] * 3 + ([rng.integers(0, 256, shape, dtype=np.uint8)]
+                                 if mode.endswith('RGBA') else [])
+        image = Image.fromarray(np.stack(channels, axis=2))
+    elif mode == 'I;16':
+        image = Image.fromarray(rng.integers(0, 65536, shape, dtype=np.uint16))
+    elif mode == 'P':
+        image = Image.fromarray(rng.integers(0, 256, shape + (3,), dtype=np.uint8)).convert('P')
+    elif mode == '1':
+        image = Image.fromarray(rng.integers(0, 2, shape, dtype=np.uint8) * 255).convert('1')
+    else:
+        depth = {'L': (), 'LA': (2,), 'RGB': (3,), 'RGBA': (4,)}[mode]
+        image = Image.fromarray(rng.integers(0, 256, shape + depth, dtype=np.uint8))
+        assert image.mode == mode
+    image.save(tmp_path / 'map.png')
+    yaml_path = write_yaml(tmp_path / 'map.yaml', 'map.png', **rule)
+    expected = image_to_occupancy(_read_image(tmp_path / 'map.png'), rule.get('mode', 'trinary'),
+                                  bool(rule.get('negate', 0)), 0.65, 0.25)
+    np.testing.assert_array_equal(load_map_yaml(yaml_path).data, expected)
+
+
 def test_images_over_max_cells_are_refused_before_decoding(tmp_path: Path) -> None:
     (tmp_path / 'big.pgm').write_bytes(b'P5\n3000 2000\n255\n')  # 6e6 pixels announced, none sent
     yaml_path = write_yaml(tmp_path / 'big.yaml', 'big.pgm')

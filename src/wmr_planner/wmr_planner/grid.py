@@ -77,6 +77,37 @@ def path_length(cells: np.ndarray) -> float:
     return float(np.count_nonzero(diagonal) * SQRT2 + np.count_nonzero(~diagonal))
 
 
+# [m] every map corner lies within this of the map frame's origin: products of coordinates
+# (segment tests, lengths) stay far from float overflow, and cells stay distinguishable.
+MAX_COORDINATE = 1e12
+# Adjacent cell borders must differ by this many float64 steps (ulps) at the map's largest
+# coordinate, so that every cell's centre maps back to that cell.
+_MIN_ULPS_PER_CELL = 1 << 10
+
+
+def _check_extent(origin: tuple[float, float], resolution: float, width: int,
+                  height: int) -> None:
+    for axis, low, cells in (('x', origin[0], width), ('y', origin[1], height)):
+        high = low + cells * resolution
+        if not (abs(low) <= MAX_COORDINATE and abs(high) <= MAX_COORDINATE):
+            raise InvalidMap(f'map {axis} extent [{low:g}, {high:g}] m lies beyond the '
+                             f'±{MAX_COORDINATE:g} m a map may span')
+        if resolution < _MIN_ULPS_PER_CELL * float(np.spacing(max(abs(low), abs(high)))):
+            raise InvalidMap(f'map resolution {resolution} m is too fine for coordinates near '
+                             f'{max(abs(low), abs(high)):g} m: float64 cannot tell its cells '
+                             'apart')
+
+
+def _cell_index(offset: float, cells: int) -> int:
+    """floor(offset) for an offset [cells] into an axis of ``cells`` cells; -1 for anything
+    before the axis or not a number, ``cells`` for anything past it (no float overflow)."""
+    if not offset >= 0.0:
+        return -1
+    if offset >= cells:
+        return cells
+    return math.floor(offset)
+
+
 @dataclass(frozen=True, eq=False)
 class OccupancyGrid:
     """A nav_msgs/OccupancyGrid as arrays: ``data`` (height, width) int8, row 0 at the bottom."""
@@ -100,6 +131,7 @@ class OccupancyGrid:
         origin = tuple(float(v) for v in self.origin)
         if len(origin) != 2 or not all(math.isfinite(v) for v in origin):
             raise InvalidMap(f'map origin must be two finite numbers [m], got {self.origin}')
+        _check_extent(origin, resolution, data.shape[1], data.shape[0])
         data = np.ascontiguousarray(data, dtype=np.int8)
         data.setflags(write=False)
         object.__setattr__(self, 'data', data)
@@ -137,9 +169,10 @@ class OccupancyGrid:
         return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
 
     def world_to_cell(self, x: float, y: float) -> Cell:
-        """Cell (ix, iy) holding map-frame point (x, y) [m]; may lie outside the map."""
-        return (math.floor((x - self.origin[0]) / self.resolution),
-                math.floor((y - self.origin[1]) / self.resolution))
+        """Cell (ix, iy) holding map-frame point (x, y) [m]; may lie outside the map (a point
+        beyond the float range of the map, or not a number, gives a cell outside it)."""
+        return (_cell_index((x - self.origin[0]) / self.resolution, self.width),
+                _cell_index((y - self.origin[1]) / self.resolution, self.height))
 
     def cell_to_world(self, cell: Cell) -> tuple[float, float]:
         """Map-frame centre [m] of cell (ix, iy)."""

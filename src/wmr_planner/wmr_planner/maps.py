@@ -19,13 +19,16 @@
 
 from __future__ import annotations
 
+import io
 import math
 import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
+from PIL import Image
 
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import FREE, OCCUPIED, UNKNOWN, Cell, OccupancyGrid, PlanningGrid
@@ -123,34 +126,128 @@ def image_to_occupancy(pixels: np.ndarray, mode: str = 'trinary', negate: bool =
     return np.ascontiguousarray(cells[::-1].astype(np.int8))
 
 
-def _read_image(path: Path, max_cells: int | None = None) -> np.ndarray:
-    """Pixels of an image file on 0..1: (rows, cols) or (rows, cols, channels).
+# Largest files the loaders read [bytes]: a map YAML is a few lines; an image may take up to 8
+# bytes per pixel (16-bit RGBA) plus its header; a Moving AI file one byte per cell plus a line
+# break per row. Anything else (a device such as /dev/zero, a FIFO, a directory, or a file
+# larger than its header can justify) is refused before it is read.
+MAX_YAML_BYTES = 1 << 20
+IMAGE_BYTES_PER_CELL = 8
+MAX_TEXT_BYTES = 64 << 20
 
-    An image of more than ``max_cells`` pixels is refused from its header, before its pixels
-    are decoded (so a huge map file cannot exhaust memory).
+
+def read_bounded(path: str | os.PathLike[str], limit: int, what: str) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes.
+
+    Raises:
+        InvalidMap: the file does not exist, is not a regular file, or is larger than ``limit``.
     """
+    try:
+        # O_NONBLOCK: opening a FIFO must not wait for a writer (it is refused below anyway)
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except FileNotFoundError:
+        raise InvalidMap(f"{what} '{path}' does not exist") from None
+    except OSError as error:
+        raise InvalidMap(f"{what} '{path}' could not be read: {error.strerror}") from None
+    try:
+        status = os.fstat(descriptor)
+        if not stat.S_ISREG(status.st_mode):
+            raise InvalidMap(f"{what} '{path}' is not a regular file")
+        if status.st_size > limit:
+            raise InvalidMap(f"{what} '{path}' has {status.st_size} bytes, more than the "
+                             f'{limit} a {what} may have')
+        with os.fdopen(descriptor, 'rb', closefd=False) as stream:
+            content = stream.read(limit + 1)
+    except OSError as error:
+        raise InvalidMap(f"{what} '{path}' could not be read: {error}") from None
+    finally:
+        os.close(descriptor)
+    if len(content) > limit:  # the file grew while being read
+        raise InvalidMap(f"{what} '{path}' has more than the {limit} bytes a {what} may have")
+    return content
+
+
+def _decode_image(path: Path, max_cells: int | None) -> Image.Image:
+    """The image of a bounded regular file, its size checked against ``max_cells`` from the
+    header before any pixel is decoded (so a huge or lying map file cannot exhaust memory)."""
     from PIL import Image, UnidentifiedImageError
 
+    limit = IMAGE_BYTES_PER_CELL * (max_cells if max_cells is not None else 1 << 27) + (1 << 20)
+    content = read_bounded(path, limit, 'map image')
     try:
-        with Image.open(path) as image:
-            width, height = image.size
-            if max_cells is not None and width * height > max_cells:
-                raise InvalidMap(f"map image '{path}' of {width} x {height} = {width * height} "
-                                 f'cells exceeds max_cells={max_cells}')
-            image.load()
-            if image.mode in ('I;16', 'I;16B', 'I;16L', 'I'):
-                return np.asarray(image, dtype=float) / 65535.0
-            if image.mode in ('1', 'L', 'LA', 'RGB', 'RGBA'):
-                converted = image.convert('L') if image.mode == '1' else image
-            elif image.mode == 'P':
-                converted = image.convert('RGBA' if 'transparency' in image.info else 'RGB')
-            else:
-                converted = image.convert('RGBA' if 'A' in image.mode else 'RGB')
-            return np.asarray(converted, dtype=float) / 255.0
-    except FileNotFoundError:
-        raise InvalidMap(f"map image '{path}' does not exist") from None
-    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError) as error:
+        image = Image.open(io.BytesIO(content))
+        width, height = image.size
+        if max_cells is not None and width * height > max_cells:
+            raise InvalidMap(f"map image '{path}' of {width} x {height} = {width * height} "
+                             f'cells exceeds max_cells={max_cells}')
+        image.load()
+        return image
+    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError,
+            SyntaxError) as error:
         raise InvalidMap(f"map image '{path}' could not be read: {error}") from None
+
+
+def _read_image(path: Path, max_cells: int | None = None) -> np.ndarray:
+    """Pixels of an image file on 0..1: (rows, cols) or (rows, cols, channels)."""
+    image = _decode_image(path, max_cells)
+    return _pixels(image)
+
+
+def _pixels(image) -> np.ndarray:
+    if image.mode in ('I;16', 'I;16B', 'I;16L', 'I'):
+        return np.asarray(image, dtype=float) / 65535.0
+    if image.mode in ('1', 'L', 'LA', 'RGB', 'RGBA'):
+        converted = image.convert('L') if image.mode == '1' else image
+    elif image.mode == 'P':
+        converted = image.convert('RGBA' if 'transparency' in image.info else 'RGB')
+    else:
+        converted = image.convert('RGBA' if 'A' in image.mode else 'RGB')
+    return np.asarray(converted, dtype=float) / 255.0
+
+
+def image_file_to_occupancy(path: Path, max_cells: int | None, mode: str, negate: bool,
+                            occupied_thresh: float, free_thresh: float) -> np.ndarray:
+    """:func:`image_to_occupancy` of an image file, without its pixels as floats.
+
+    A pixel's value depends only on its channel values, so for 8- and 16-bit images the rule is
+    evaluated once per possible value (by :func:`image_to_occupancy` itself, so the result is
+    the same to the last bit) and looked up; other images go through it in bands of rows. Either
+    way the memory is a few bytes per pixel, not the 24 to 32 of float pixels."""
+    image = _decode_image(path, max_cells)
+    rule = (mode, negate, occupied_thresh, free_thresh)
+    if image.mode == '1':
+        image = image.convert('L')
+    elif image.mode == 'P':
+        image = image.convert('RGBA' if 'transparency' in image.info else 'RGB')
+    elif image.mode not in ('L', 'LA', 'RGB', 'RGBA', 'I;16', 'I;16B', 'I;16L', 'I'):
+        image = image.convert('RGBA' if 'A' in image.mode else 'RGB')
+    if image.mode in ('L', 'I;16', 'I;16B', 'I;16L'):
+        levels, scale = (256, 255.0) if image.mode == 'L' else (65536, 65535.0)
+        values = np.asarray(image)
+        table = image_to_occupancy((np.arange(levels) / scale)[None, :], *rule)[0]
+        return np.ascontiguousarray(table[values.astype(np.int64)][::-1])
+    pairs = None  # (grey, alpha) per pixel when the image is grey with an alpha channel
+    if image.mode == 'LA':
+        pairs = np.asarray(image)
+    elif image.mode in ('RGB', 'RGBA'):
+        channels = np.asarray(image)
+        grey = (channels[:, :, 0] == channels[:, :, 1]).all() and \
+            (channels[:, :, 1] == channels[:, :, 2]).all()
+        if grey and image.mode == 'RGB':  # the same per-pixel rule as a grey image
+            table = image_to_occupancy((np.arange(256) / 255.0)[None, :], *rule)[0]
+            return np.ascontiguousarray(table[channels[:, :, 0]][::-1])
+        if grey:
+            pairs = channels[:, :, [0, 3]]
+    if pairs is not None:  # one value per (grey, alpha) pair
+        levels = np.arange(256) / 255.0
+        table = image_to_occupancy(np.stack(np.meshgrid(levels, levels, indexing='ij'), axis=2),
+                                   *rule)[::-1]  # undo the row flip: table[grey, alpha]
+        return np.ascontiguousarray(table[pairs[:, :, 0], pairs[:, :, 1]][::-1])
+    pixels = _pixels(image) if image.mode == 'I' else np.asarray(image)
+    scale = 1.0 if image.mode == 'I' else 255.0
+    rows = []
+    for top in range(0, pixels.shape[0], 256):  # bands of rows: bounded float temporaries
+        rows.append(image_to_occupancy(pixels[top:top + 256] / scale, *rule))
+    return np.ascontiguousarray(np.concatenate(rows[::-1], axis=0))
 
 
 def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) -> OccupancyGrid:
@@ -161,11 +258,10 @@ def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) ->
             more than ``max_cells`` pixels (None = no limit).
     """
     path = Path(path)
+    content = read_bounded(path, MAX_YAML_BYTES, 'map YAML')
     try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise InvalidMap(f"map YAML '{path}' does not exist") from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
+        doc = yaml.safe_load(content.decode('utf-8'))
+    except (UnicodeDecodeError, yaml.YAMLError, RecursionError) as error:
         raise InvalidMap(f"map YAML '{path}' could not be read: {error}") from None
     if not isinstance(doc, dict):
         raise InvalidMap(f"map YAML '{path}' is not a mapping of keys")
@@ -195,8 +291,10 @@ def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) ->
     negate = _yaml_value(doc, 'negate', bool, str(path))
     mode = str(doc.get('mode', 'trinary'))
     image_path = Path(image) if os.path.isabs(image) else path.parent / image
-    cells = image_to_occupancy(_read_image(image_path, max_cells), mode, negate, occupied_thresh,
-                               free_thresh)
+    if mode not in MAP_MODES:
+        raise InvalidMap(f"map mode must be one of {', '.join(MAP_MODES)}, got '{mode}'")
+    cells = image_file_to_occupancy(image_path, max_cells, mode, negate, occupied_thresh,
+                                    free_thresh)
     return OccupancyGrid(cells, resolution, (origin[0], origin[1]))
 
 
@@ -251,20 +349,20 @@ def parse_movingai_map(text: str, source: str = '<string>') -> OccupancyGrid:
     return OccupancyGrid(top_down[::-1], 1.0, (0.0, 0.0))
 
 
-def load_movingai_map(path: str | os.PathLike[str]) -> OccupancyGrid:
+def _read_text(path: str | os.PathLike[str], what: str) -> str:
     try:
-        text = Path(path).read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise InvalidMap(f"Moving AI map '{path}' could not be read: {error}") from None
-    return parse_movingai_map(text, str(path))
+        return read_bounded(path, MAX_TEXT_BYTES, what).decode('utf-8')
+    except UnicodeDecodeError as error:
+        raise InvalidMap(f"{what} '{path}' could not be read: {error}") from None
+
+
+def load_movingai_map(path: str | os.PathLike[str]) -> OccupancyGrid:
+    return parse_movingai_map(_read_text(path, 'Moving AI map'), str(path))
 
 
 def load_movingai_scenarios(path: str | os.PathLike[str]) -> list[MovingAiScenario]:
     """Every scenario of a ``.scen`` file; lines without 9 tab-separated fields are skipped."""
-    try:
-        lines = Path(path).read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as error:
-        raise InvalidMap(f"Moving AI scenarios '{path}' could not be read: {error}") from None
+    lines = _read_text(path, 'Moving AI scenarios').splitlines()
     scenarios = []
     for number, line in enumerate(lines, start=1):
         fields = line.split('\t')
