@@ -40,6 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from wmr_planner.abstraction import cluster_graph
+from wmr_planner.aco_graph import colony_plan
 from wmr_planner.colony import (
     COST,
     DX,
@@ -54,12 +56,14 @@ from wmr_planner.colony import (
 )
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import Cell, PlanningGrid, octile_distance
+from wmr_planner.pheromone import Trail
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
 
 __all__ = ['AcoParams', 'HEURISTICS', 'plan']
 
 NAME = 'aco'
 HEURISTICS = ('octile', 'euclidean')
+GRAPH_HEURISTICS = ('coarse', 'octile', 'euclidean')
 _EPS = 1e-9
 
 
@@ -77,6 +81,12 @@ class AcoParams:
         stall_iterations: stop after this many iterations without a shorter tour.
         heuristic: 'octile' or 'euclidean' distance to the goal (obstacle-unaware).
         local_search: shorten every ant's tour before it is ranked.
+        max_grid_cells: maps with at most this many cells are walked cell by cell; larger
+            ones on their cluster graph (:mod:`wmr_planner.aco_graph`).
+        cluster_size: [cells] side of a cluster of the cluster graph.
+        graph_heuristic: the ants' distance to the goal on the cluster graph: 'coarse' (over
+            the graph of cluster regions, see :mod:`wmr_planner.aco_graph`), or obstacle-blind
+            'octile' / 'euclidean'.
     """
 
     ants: int = 12
@@ -88,6 +98,9 @@ class AcoParams:
     stall_iterations: int = 15
     heuristic: str = 'octile'
     local_search: bool = True
+    max_grid_cells: int = 65_536
+    cluster_size: int = 32
+    graph_heuristic: str = 'coarse'
 
     def __post_init__(self) -> None:
         checks = [
@@ -101,6 +114,12 @@ class AcoParams:
              f'stall_iterations must be >= 1, got {self.stall_iterations}'),
             (self.heuristic in HEURISTICS,
              f"heuristic must be one of {', '.join(HEURISTICS)}, got '{self.heuristic}'"),
+            (self.max_grid_cells >= 0, f'max_grid_cells must be >= 0, got {self.max_grid_cells}'),
+            (2 <= self.cluster_size <= 1024,
+             f'cluster_size must be in 2..1024, got {self.cluster_size}'),
+            (self.graph_heuristic in GRAPH_HEURISTICS,
+             f"graph_heuristic must be one of {', '.join(GRAPH_HEURISTICS)}, "
+             f"got '{self.graph_heuristic}'"),
         ]
         for ok, message in checks:
             if not ok:
@@ -194,8 +213,14 @@ def _colony_iteration(free, width, height, start, goal, h, tau, alpha, beta, ant
 
 
 def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | None = None,
-         seed: int = 0, budget: Budget | None = None) -> PlanResult:
+         seed: int = 0, budget: Budget | None = None, warm_start: Trail | None = None
+         ) -> PlanResult:
     """Colony search from cell ``start`` to cell ``goal`` (both free and connected).
+
+    On a map of more than ``params.max_grid_cells`` cells the colony walks the map's cluster
+    graph (built once per map and kept with the grid; see :mod:`wmr_planner.aco_graph`),
+    else the grid's cells. ``warm_start``: a :class:`~wmr_planner.pheromone.Trail` of an
+    earlier colony to start from instead of uniform pheromone (ignored if it does not fit).
 
     Raises:
         NoValidPath: no ant reached the goal (start and goal not connected).
@@ -207,11 +232,15 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
     if start == goal:
         return PlanResult(NAME, np.array([start]), 0.0, 0, budget.elapsed(), 'lower_bound',
                           np.zeros((height, width)), ())
+    if grid.cells > params.max_grid_cells:
+        graph = cluster_graph(grid, params.cluster_size, budget)
+        return colony_plan(grid, graph, start, goal, params, seed, budget, NAME, warm_start)
     cells = width * height
     free = grid.free_mask
     start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
     h = distance_to_goal(width, height, goal, params.heuristic)
-    tau = np.ones(cells)
+    warm = warm_start is not None and warm_start.kind == 'cells' and warm_start.fits(grid)
+    tau = warm_start.cell_values() if warm else np.ones(cells)
     rng = seed_state(seed)
     stamp = np.zeros(cells, dtype=np.int64)
     tour = np.empty(cells + 1, dtype=np.int64)
@@ -246,7 +275,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
             stall = 0
         else:
             stall += 1
-        if iteration == 0:
+        if iteration == 0 and not warm:
             tau[:] = 1.0 / (params.rho * best_length)  # MMAS: start at tau_max
         update_pheromone(tau, params.rho, best_tour, len(best_tour), best_length,
                           params.tau_ratio)
@@ -266,7 +295,8 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
                               'the goal')
     return PlanResult(NAME, grid.flat_to_cells(best_tour), best_length * grid.resolution,
                       iterations, budget.elapsed(), stop_reason,
-                      tau.reshape(height, width).copy(), tuple(history))
+                      tau.reshape(height, width).copy(), tuple(history), 1,
+                      Trail.of_cells(width, height, start_index, goal_index, tau))
 
 
 if __name__ == '__main__':

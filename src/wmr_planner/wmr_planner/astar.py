@@ -22,8 +22,9 @@ from numba import njit
 
 from wmr_planner.colony import COST, DX, DY, can_step
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
-from wmr_planner.grid import SQRT2, Cell, PlanningGrid, octile_distance
+from wmr_planner.grid import Cell, PlanningGrid, octile_distance
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
+from wmr_planner.search import HEAP_ENTRY, heap_pop, heap_push, octile_to
 
 __all__ = ['AstarParams', 'plan']
 
@@ -40,79 +41,6 @@ class AstarParams:
     max_iterations: int | None = None
 
 
-# The open list: a binary heap of (f, h, cell) entries packed 4 floats apart in one float64
-# array (a cell index below 2^53 is exact as a float), so one entry is one cache access.
-_ENTRY = 4
-
-
-@njit(cache=True, nogil=True)
-def _before(heap, k, f, h, index) -> bool:
-    """Heap order: the entry at slot k comes before (f, h, index): f, then h, then cell."""
-    at = _ENTRY * k
-    if heap[at] != f:
-        return heap[at] < f
-    if heap[at + 1] != h:
-        return heap[at + 1] < h
-    return heap[at + 2] < index
-
-
-@njit(cache=True, nogil=True)
-def _move(heap, to, source) -> None:
-    a, b = _ENTRY * to, _ENTRY * source
-    heap[a], heap[a + 1], heap[a + 2] = heap[b], heap[b + 1], heap[b + 2]
-
-
-@njit(cache=True, nogil=True)
-def _push(heap, size, f, h, index):
-    """Add (f, h, index); returns the heap (grown if full) and the new size."""
-    if _ENTRY * size == heap.size:
-        grown = np.empty(2 * heap.size)
-        grown[:heap.size] = heap
-        heap = grown
-    k = size  # the hole moves up while its parent comes after the new entry
-    while k > 0:
-        up = (k - 1) // 2
-        if _before(heap, up, f, h, index):
-            break
-        _move(heap, k, up)
-        k = up
-    at = _ENTRY * k
-    heap[at], heap[at + 1], heap[at + 2] = f, h, index
-    return heap, size + 1
-
-
-@njit(cache=True, nogil=True)
-def _pop(heap, size) -> int:
-    """Remove the first entry and return its cell (the caller shrinks the size by one)."""
-    first = int(heap[2])
-    size -= 1
-    last = _ENTRY * size  # the last entry refills the hole left at the top
-    f, h, index = heap[last], heap[last + 1], heap[last + 2]
-    k = 0
-    while True:
-        child = 2 * k + 1
-        if child >= size:
-            break
-        other = child + 1
-        if other < size and _before(heap, other, heap[_ENTRY * child],
-                                    heap[_ENTRY * child + 1], heap[_ENTRY * child + 2]):
-            child = other
-        if not _before(heap, child, f, h, index):
-            break
-        _move(heap, k, child)
-        k = child
-    if size > 0:
-        at = _ENTRY * k
-        heap[at], heap[at + 1], heap[at + 2] = f, h, index
-    return first
-
-
-@njit(cache=True, nogil=True)
-def _octile_to(ix, iy, gx, gy) -> float:
-    dx, dy = abs(ix - gx), abs(iy - gy)
-    return max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy)
-
-
 @njit(cache=True, nogil=True)
 def _search(free, width, height, goal, g_cost, parent, closed, heap, size, expansions, limit,
             slice_end, work):
@@ -120,7 +48,7 @@ def _search(free, width, height, goal, g_cost, parent, closed, heap, size, expan
     limit) are used, or the slice ends. Returns (state, heap, size, expansions)."""
     gx, gy = goal % width, goal // width
     while size > 0:
-        index = _pop(heap, size)
+        index = heap_pop(heap, size)
         size -= 1
         if closed[index]:
             continue
@@ -143,8 +71,8 @@ def _search(free, width, height, goal, g_cost, parent, closed, heap, size, expan
             if tentative < g_cost[neighbour]:
                 g_cost[neighbour] = tentative
                 parent[neighbour] = index
-                h = _octile_to(nx, ny, gx, gy)
-                heap, size = _push(heap, size, tentative + h, h, neighbour)
+                h = octile_to(nx, ny, gx, gy)
+                heap, size = heap_push(heap, size, tentative + h, h, neighbour)
         if spend(work, 8, slice_end):
             return _SEARCHING, heap, size, expansions
     return _EXHAUSTED, heap, size, expansions
@@ -182,7 +110,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
     parent = np.full(width * height, -1, dtype=np.int32)
     closed = np.zeros(width * height, dtype=np.uint8)
     g_cost[start_index] = 0.0
-    heap, size = _push(np.empty(_ENTRY * 1024), 0, octile_distance(start, goal),
+    heap, size = heap_push(np.empty(HEAP_ENTRY * 1024), 0, octile_distance(start, goal),
                        octile_distance(start, goal), start_index)
     expansions = 0
     limit = -1 if params.max_iterations is None else params.max_iterations

@@ -228,10 +228,13 @@ def remove_loops_sorted(tour, n) -> int:
 
 
 @njit(cache=True, nogil=True)
-def shorten(tour, n, free, width, height, best, prev, form, out, where, work,
-             deadline) -> int:
+def shorten(tour, n, free, width, height, best, prev, form, out, where, work, deadline,
+            window=0) -> int:
     """Shortest path through tour[:n] using octile segments between its cells; in place.
 
+    With ``window`` > 0 a segment spans at most that many tour cells (O(n window) instead of
+    O(n^2) pairs, for long paths whose detours are local). ``where`` is scratch with one slot
+    per map cell for the loop removal, or empty (then loops are removed by sorting).
     Returns the new cell count, or -1 (tour untouched) when the clock passes ``deadline``."""
     best[0] = 0.0
     prev[0] = -1
@@ -240,7 +243,7 @@ def shorten(tour, n, free, width, height, best, prev, form, out, where, work,
         prev[j] = j - 1
         form[j] = -1
         units = j
-        for i in range(j - 1):
+        for i in range(max(0, j - window) if window > 0 else 0, j - 1):
             d = octile_flat(tour[i], tour[j], width)
             if best[i] + d >= best[j] - _EPS:
                 continue

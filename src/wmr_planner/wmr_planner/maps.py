@@ -11,6 +11,8 @@
   the top of the map, grid row 0 the bottom.
 * :func:`load_movingai_map` / :func:`load_movingai_scenarios` read the Moving AI grid benchmark
   (Sturtevant 2012): ``.`` and ``G`` passable, ``@ O T`` blocked; (0, 0) is the top-left.
+* :func:`office_floor` generates a large office floor (rooms, walls, doors, furniture; seeded),
+  the scale of real robot maps for the benchmarks.
 * :func:`thesis_scenario` builds the thesis's experiment (section 4.2): a 20 x 20 grid of
   1 m cells whose centres are the thesis's integer coordinates 1..20, start (1, 1), goal
   (20, 20), N circular obstacles centred on random grid points (seeded), never covering start
@@ -42,6 +44,7 @@ __all__ = [
     'load_map_yaml',
     'load_movingai_map',
     'load_movingai_scenarios',
+    'office_floor',
     'parse_movingai_map',
     'thesis_scenario',
 ]
@@ -455,6 +458,79 @@ def thesis_scenario(obstacles: int = 5, seed: int = 1, *,
                            start=THESIS_START, goal=THESIS_GOAL, radius_range=radius_range,
                            resolution=THESIS_RESOLUTION, origin=(0.5, 0.5),
                            robot_radius=THESIS_CHECK_RADIUS)
+
+
+# --- Office floors (benchmark maps at real-robot scale) -----------------------------------------
+
+def office_floor(width: float = 200.0, height: float = 200.0, resolution: float = 0.05,
+                 seed: int = 0, *, room: float = 10.0, wall: float = 0.2, door: float = 1.2,
+                 extra_doors: float = 0.5, furniture: tuple[int, int] = (2, 6)) -> OccupancyGrid:
+    """A floor of square rooms: ``width`` x ``height`` [m] at ``resolution`` [m/cell], seeded.
+
+    Rooms of ``room`` metres are separated by walls ``wall`` thick (the floor's outline too).
+    Every wall between two rooms of a random spanning tree of the rooms has a door ``door``
+    wide at a random place (so every room can be reached), and each other inner wall one with
+    probability ``extra_doors`` (so there are loops and real route choices). Each room holds a
+    number of desks, tables and shelves in ``furniture`` (axis-aligned rectangles of 0.5 to
+    2.4 m), kept 1 m from the walls, so a free ring joins its doors. 200 x 200 m at 5 cm is
+    4000 x 4000 = 16M cells, origin (0, 0).
+    """
+    rng = np.random.default_rng(seed)
+    columns, rows = int(round(width / room)), int(round(height / room))
+    if columns < 1 or rows < 1:
+        raise ValueError(f'the floor must hold at least one {room} m room')
+    cells_x, cells_y = int(round(width / resolution)), int(round(height / resolution))
+    data = np.zeros((cells_y, cells_x), dtype=np.int8)
+
+    def span(low: float, high: float, limit: int) -> slice:
+        return slice(max(int(round(low / resolution)), 0), min(int(round(high / resolution)),
+                                                               limit))
+
+    half = wall / 2.0
+    for k in range(columns + 1):  # walls along y, at x = k * room
+        data[:, span(k * room - half, k * room + half, cells_x)] = OCCUPIED
+    for k in range(rows + 1):  # walls along x, at y = k * room
+        data[span(k * room - half, k * room + half, cells_y), :] = OCCUPIED
+    # doors: a random spanning tree of the rooms (every room reachable), then extra doors
+    parent = list(range(columns * rows))
+
+    def root(r: int) -> int:
+        while parent[r] != r:
+            parent[r] = parent[parent[r]]
+            r = parent[r]
+        return r
+
+    walls = [(cx, cy, 'x') for cx in range(columns - 1) for cy in range(rows)] + \
+        [(cx, cy, 'y') for cx in range(columns) for cy in range(rows - 1)]
+    order = rng.permutation(len(walls))
+    for index in order:
+        cx, cy, axis = walls[index]
+        a = cy * columns + cx
+        b = a + 1 if axis == 'x' else a + columns
+        in_tree = root(a) != root(b)
+        if in_tree:
+            parent[root(a)] = root(b)
+        if not in_tree and rng.random() >= extra_doors:
+            continue
+        along = rng.uniform(0.6, room - 0.6 - door)  # keep doors off the room corners
+        if axis == 'x':  # the wall at x = (cx + 1) * room, between rooms (cx, cy), (cx + 1, cy)
+            x = (cx + 1) * room
+            data[span(cy * room + along, cy * room + along + door, cells_y),
+                 span(x - half, x + half, cells_x)] = FREE
+        else:
+            y = (cy + 1) * room
+            data[span(y - half, y + half, cells_y),
+                 span(cx * room + along, cx * room + along + door, cells_x)] = FREE
+    for cx in range(columns):
+        for cy in range(rows):
+            for _piece in range(int(rng.integers(furniture[0], furniture[1] + 1))):
+                w, h = rng.uniform(0.5, 2.4), rng.uniform(0.5, 1.2)
+                if rng.random() < 0.5:
+                    w, h = h, w
+                x0 = cx * room + rng.uniform(1.0, room - 1.0 - w)
+                y0 = cy * room + rng.uniform(1.0, room - 1.0 - h)
+                data[span(y0, y0 + h, cells_y), span(x0, x0 + w, cells_x)] = OCCUPIED
+    return OccupancyGrid(data, resolution, (0.0, 0.0))
 
 
 if __name__ == '__main__':

@@ -6,6 +6,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit, objmode
@@ -36,8 +37,15 @@ class PlanResult:
         planning_time: [s] wall time spent in the planner.
         stop_reason: why the search ended ('goal' for A*; for ACO 'converged',
             'lower_bound', 'max_iterations', 'time_limit' or 'stopped').
-        pheromone: (height, width) final pheromone per cell (ACO planners), else None.
-        best_lengths: [m] best-so-far length after each colony iteration (ACO planners).
+        pheromone: final pheromone (ACO planners), else None: per cell (height, width), or
+            for the colony on the cluster graph the largest on an arc of each cluster
+            (rows, columns of clusters).
+        best_lengths: [m] best-so-far length after each colony iteration (ACO planners; on the
+            cluster graph, of the colony's graph tour before it is refined to the grid).
+        pheromone_cell_size: map cells per side of one ``pheromone`` cell (1, or the cluster
+            size).
+        trail: the colony's final pheromone as a :class:`~wmr_planner.pheromone.Trail`, to
+            start a later colony from (``aco``), else None.
     """
 
     planner: str
@@ -48,6 +56,8 @@ class PlanResult:
     stop_reason: str
     pheromone: np.ndarray | None = None
     best_lengths: tuple[float, ...] = field(default=())
+    pheromone_cell_size: int = 1
+    trail: Any = None
 
 
 class Budget:

@@ -1,0 +1,524 @@
+"""The colony on a map's cluster graph: how ``aco`` plans on maps too large to walk cell by cell.
+
+The same MAX-MIN ant system as :mod:`wmr_planner.aco`, on the nodes and arcs of the map's
+:class:`~wmr_planner.abstraction.ClusterGraph` (doors between clusters, exact costs inside
+them) instead of the grid's cells, with the request's start and goal joined to it:
+
+1. **Transition**: from node u an ant moves along an arc to an unvisited node v with
+   probability proportional to ``tau[arc] ** alpha * (1 / (1 + detour)) ** beta``, where
+   ``detour = cost(arc) + h(v) - h(u) >= 0`` [cells] and ``h`` is the octile (or Euclidean)
+   distance to the goal, blind to obstacles: the heuristic says where the goal is, not how to
+   get there, so the colony decides the route. Pheromone lies on arcs (Dorigo's S-ACO).
+2. **No revisits, dead ends**: as on the grid, a walk is a randomised depth-first search that
+   steps back out of dead ends and reaches the goal whenever it is reachable.
+3. **Local search**: the tour is shortened by dynamic programming over its nodes, replacing any
+   stretch by a direct arc between two of its nodes where the graph has one.
+
+After the ants, the arcs evaporate (eq. 3.32), the best-so-far tour deposits ``1 / L`` on its
+arcs (eq. 3.33), and values are clamped to the MMAS bounds; the colony stops as the grid one
+does (stall, max_iterations, budget). The best tour is then refined to the grid: each arc
+becomes its exact path inside its cluster, and the cell path gets the grid colony's local
+search (octile segments by dynamic programming), which straightens the detours the graph's
+few crossing points per border force. The kernels use the seeded xorshift64* generator of
+:mod:`wmr_planner.colony`, so a seed gives the same plan.
+
+Per request this allocates the graph's size (pheromone per arc, a heuristic and a stamp per
+node) and the path's, never an array over the map's cells.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from wmr_planner.abstraction import (
+    ClusterGraph,
+    Endpoints,
+    coarse_distance,
+    insert_endpoints,
+    refine,
+)
+from wmr_planner.colony import remove_loops_sorted, roulette, seed_state, shorten
+from wmr_planner.errors import NoValidPath, PlannerTimedOut
+from wmr_planner.grid import SQRT2, PlanningGrid, octile_distance, path_length
+from wmr_planner.pheromone import Trail
+from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
+from wmr_planner.search import HEAP_ENTRY, heap_pop, heap_push
+
+__all__ = ['colony_plan']
+
+_EPS = 1e-9
+# The refined path's local search joins cells at most this many clusters apart along it: the
+# detours the graph forces are at its border crossings, a cluster or two long.
+REFINE_WINDOW = 4
+
+
+@njit(cache=True, nogil=True)
+def _arc_target(a, arcs, starts, nodes, arc_to, start_to, goal):
+    """Node an arc leads to. Arc ids: [0, arcs) the graph's; [arcs, arcs + starts) from the
+    start; [arcs + starts, arcs + starts + nodes) from node k to the goal; the last one the
+    direct start-goal arc."""
+    if a < arcs:
+        return arc_to[a]
+    if a < arcs + starts:
+        return start_to[a - arcs]
+    return goal
+
+
+@njit(cache=True, nogil=True)
+def _arc_cost(a, arcs, starts, nodes, arc_cost, start_cost, goal_cost, direct_cost):
+    if a < arcs:
+        return arc_cost[a]
+    if a < arcs + starts:
+        return start_cost[a - arcs]
+    if a < arcs + starts + nodes:
+        return goal_cost[a - arcs - starts]
+    return direct_cost
+
+
+@njit(cache=True, nogil=True)
+def _tour_cost(tour_arc, n, arcs, starts, nodes, arc_cost, start_cost, goal_cost,
+               direct_cost) -> float:
+    """[cells] the cost of a tour's arcs."""
+    length = 0.0
+    for k in range(1, n):
+        length += _arc_cost(tour_arc[k], arcs, starts, nodes, arc_cost, start_cost, goal_cost,
+                            direct_cost)
+    return length
+
+
+@njit(cache=True, nogil=True)
+def _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_cost, h, tau,
+          alpha, beta, rng, stamp, ant_id, tour_node, tour_arc, weights, options, work) -> int:
+    """One ant's depth-first walk from the start node to the goal node; returns the tour's
+    node count (0: stuck). tour_arc[k] is the arc taken into tour_node[k]."""
+    nodes = arc_first.size - 1
+    arcs, starts = arc_to.size, start_to.size
+    start, goal = nodes, nodes + 1
+    tour_node[0] = start
+    tour_arc[0] = -1
+    stamp[start] = ant_id
+    n = 1
+    while tour_node[n - 1] != goal:
+        u = tour_node[n - 1]
+        count = 0
+        total = 0.0
+        if u == start:
+            first, last = arcs, arcs + starts
+        else:
+            first, last = arc_first[u], arc_first[u + 1]
+        for a in range(first, last + 1):
+            if a == last:  # the extra arc to the goal, if there is one
+                if u == start:
+                    if not np.isfinite(direct_cost):
+                        continue
+                    a = arcs + starts + nodes
+                else:
+                    if not np.isfinite(goal_cost[u]):
+                        continue
+                    a = arcs + starts + u
+            v = _arc_target(a, arcs, starts, nodes, arc_to, start_to, goal)
+            if stamp[v] == ant_id:
+                continue
+            cost = _arc_cost(a, arcs, starts, nodes, arc_cost, start_cost, goal_cost,
+                             direct_cost)
+            detour = max(cost + h[v] - h[u], 0.0)
+            weight = (1.0 / (1.0 + detour)) ** beta
+            if alpha != 0.0:
+                weight *= tau[a] ** alpha
+            weights[count] = weight
+            options[count] = a
+            total += weight
+            count += 1
+        work[0] += count + 1
+        if total <= 0.0:
+            n -= 1  # dead end: step back, the node stays marked
+            if n == 0:
+                return 0
+            continue
+        chosen = options[roulette(weights[:count], total, rng)]
+        v = _arc_target(chosen, arcs, starts, nodes, arc_to, start_to, goal)
+        stamp[v] = ant_id
+        tour_node[n] = v
+        tour_arc[n] = chosen
+        n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def _shorten_tour(tour_node, tour_arc, n, arc_first, arc_to, arc_cost, arc_reverse,
+                  start_arc_of, start_cost, goal_cost, direct_cost, position, position_stamp,
+                  ant_id, best, prev, via, out_node, out_arc) -> int:
+    """Shortest path through the tour's nodes using the graph's arcs between any two of them
+    (dynamic programming along the tour, in place). Returns the new node count."""
+    nodes = arc_first.size - 1
+    arcs, starts = arc_to.size, start_cost.size
+    for k in range(n):
+        position[tour_node[k]] = k
+        position_stamp[tour_node[k]] = ant_id
+    best[0] = 0.0
+    prev[0] = -1
+    for j in range(1, n):
+        v = tour_node[j]
+        best[j] = best[j - 1] + _arc_cost(tour_arc[j], arcs, starts, nodes, arc_cost,
+                                          start_cost, goal_cost, direct_cost)
+        prev[j], via[j] = j - 1, tour_arc[j]
+        if v == nodes + 1:  # the goal: from any tour node with an arc to it
+            for i in range(j - 1):
+                u = tour_node[i]
+                if u == nodes:
+                    cost, arc = direct_cost, arcs + starts + nodes
+                else:
+                    cost, arc = goal_cost[u], arcs + starts + u
+                if best[i] + cost < best[j] - _EPS:
+                    best[j], prev[j], via[j] = best[i] + cost, i, arc
+            continue
+        for a in range(arc_first[v], arc_first[v + 1]):
+            w = arc_to[a]
+            if position_stamp[w] != ant_id:
+                continue
+            i = position[w]
+            if i < j - 1 and best[i] + arc_cost[a] < best[j] - _EPS:
+                best[j], prev[j], via[j] = best[i] + arc_cost[a], i, arc_reverse[a]
+        k = start_arc_of[v]
+        if k >= 0 and j > 1 and start_cost[k] < best[j] - _EPS:
+            best[j], prev[j], via[j] = start_cost[k], 0, arcs + k
+    count = 0
+    j = n - 1
+    while j >= 0:
+        out_node[count], out_arc[count] = tour_node[j], via[j] if j > 0 else -1
+        count += 1
+        j = prev[j]
+    for k in range(count):
+        tour_node[k], tour_arc[k] = out_node[count - 1 - k], out_arc[count - 1 - k]
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, start_arc_of,
+               goal_cost, direct_cost, h, tau, alpha, beta, ants, local_search, rng, stamp,
+               first_ant_id, tour_node, tour_arc, best_node, best_arc, weights, options,
+               position, position_stamp, best, prev, via, out_node, out_arc, work, deadline):
+    """All ants of one iteration. Returns (best length [cells] or inf, its node count,
+    whether the clock passed ``deadline``: then the ants after the current one did not run)."""
+    nodes = arc_first.size - 1
+    arcs, starts = arc_to.size, start_to.size
+    best_length = np.inf
+    best_n = 0
+    out_of_time = False
+    for ant in range(ants):
+        ant_id = first_ant_id + ant
+        n = _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_cost, h,
+                  tau, alpha, beta, rng, stamp, ant_id, tour_node, tour_arc, weights, options,
+                  work)
+        out_of_time = spend(work, 0, deadline)
+        if n == 0:
+            if out_of_time:
+                break
+            continue
+        if local_search:
+            n = _shorten_tour(tour_node, tour_arc, n, arc_first, arc_to, arc_cost, arc_reverse,
+                              start_arc_of, start_cost, goal_cost, direct_cost, position,
+                              position_stamp, ant_id, best, prev, via, out_node, out_arc)
+            work[0] += 4 * n
+        length = _tour_cost(tour_arc, n, arcs, starts, nodes, arc_cost, start_cost, goal_cost,
+                            direct_cost)
+        if length < best_length - _EPS:
+            best_length, best_n = length, n
+            for k in range(n):
+                best_node[k], best_arc[k] = tour_node[k], tour_arc[k]
+        if out_of_time:
+            break
+    return best_length, best_n, out_of_time
+
+
+@njit(cache=True, nogil=True)
+def _arc_tail(a, arcs, starts, nodes, arc_tail):
+    """Node an arc leaves (arc ids as in :func:`_arc_target`)."""
+    if a < arcs:
+        return arc_tail[a]
+    if a < arcs + starts or a == arcs + starts + nodes:
+        return nodes  # the start
+    return a - arcs - starts
+
+
+@njit(cache=True, nogil=True)
+def _corridor_search(tour_node, tour_arc, n, node_cluster, columns, rows, arc_first, arc_to,
+                     arc_cost, arc_tail, start_to, start_cost, goal_cost, direct_cost,
+                     corridor, mark, distance, via, state, heap):
+    """The tour's local search on the graph: the shortest start-goal path over the nodes of the
+    clusters the tour visits and of the clusters around those (Dijkstra), written over the
+    tour if shorter. ``mark`` (> 0, new on every call) stamps this call's corridor (one slot
+    per cluster in ``corridor``) and nodes (``state``: 2 mark reached, 2 mark + 1 settled).
+    Returns (the new node count, the heap)."""
+    nodes = arc_first.size - 1
+    arcs, starts = arc_to.size, start_to.size
+    start, goal = nodes, nodes + 1
+    for k in range(n):
+        v = tour_node[k]
+        c = node_cluster[v] if v < nodes else -1
+        if v == start and starts > 0:
+            c = node_cluster[start_to[0]]
+        if c < 0:
+            continue
+        cx, cy = c % columns, c // columns
+        for dy in range(-1, 2):
+            for dx in range(-1, 2):
+                if 0 <= cx + dx < columns and 0 <= cy + dy < rows:
+                    corridor[(cy + dy) * columns + cx + dx] = mark
+    reached, settled = 2 * mark, 2 * mark + 1
+    distance[start] = 0.0
+    via[start] = -1
+    state[start] = reached
+    heap, size = heap_push(heap, 0, 0.0, 0.0, start)
+    while size > 0:
+        u = heap_pop(heap, size)
+        size -= 1
+        if state[u] == settled:
+            continue
+        state[u] = settled
+        if u == goal:
+            break
+        if u == start:
+            first, last = arcs, arcs + starts
+        else:
+            first, last = arc_first[u], arc_first[u + 1]
+        for a in range(first, last + 1):
+            if a == last:  # the extra arc to the goal, if there is one
+                if u == start:
+                    if not np.isfinite(direct_cost):
+                        continue
+                    a = arcs + starts + nodes
+                else:
+                    if not np.isfinite(goal_cost[u]):
+                        continue
+                    a = arcs + starts + u
+            v = _arc_target(a, arcs, starts, nodes, arc_to, start_to, goal)
+            if (v < nodes and corridor[node_cluster[v]] != mark) or state[v] == settled:
+                continue
+            d = distance[u] + _arc_cost(a, arcs, starts, nodes, arc_cost, start_cost,
+                                        goal_cost, direct_cost)
+            if state[v] == reached and d >= distance[v] - _EPS:
+                continue
+            distance[v], via[v], state[v] = d, a, reached
+            heap, size = heap_push(heap, size, d, 0.0, v)
+    if state[goal] != settled:
+        return n, heap
+    old = 0.0
+    for k in range(1, n):
+        old += _arc_cost(tour_arc[k], arcs, starts, nodes, arc_cost, start_cost, goal_cost,
+                         direct_cost)
+    if distance[goal] >= old - _EPS:
+        return n, heap
+    m = 1
+    v = goal
+    while v != start:
+        v = _arc_tail(via[v], arcs, starts, nodes, arc_tail)
+        m += 1
+    v = goal
+    for k in range(m - 1, -1, -1):
+        tour_node[k] = v
+        tour_arc[k] = via[v] if k > 0 else -1
+        if k > 0:
+            v = _arc_tail(via[v], arcs, starts, nodes, arc_tail)
+    return m, heap
+
+
+@njit(cache=True, nogil=True)
+def _update_arcs(tau, rho, tour_arc, n, length, tau_ratio) -> None:
+    """Eq. 3.32 evaporation of every arc, eq. 3.33 deposit 1/L on the tour's arcs, MMAS."""
+    tau_max = 1.0 / (rho * length)
+    tau_min = tau_max / tau_ratio
+    for k in range(tau.size):
+        tau[k] *= 1.0 - rho
+    deposit = 1.0 / length
+    for k in range(1, n):
+        tau[tour_arc[k]] += deposit
+    for k in range(tau.size):
+        if tau[k] > tau_max:
+            tau[k] = tau_max
+        elif tau[k] < tau_min:
+            tau[k] = tau_min
+
+
+def _heuristic(graph: ClusterGraph, endpoints: Endpoints, kind: str) -> np.ndarray:
+    """[cells] the ants' estimate of every node's (then the start's and goal's) distance to
+    the goal.
+
+    'octile' / 'euclidean': blind to obstacles. 'coarse': the distance from the node's region
+    to the goal's over the coarse graph of regions (cluster-sized steps between the regions'
+    mean positions, see :class:`ClusterGraph`), plus the node's obstacle-blind offset within
+    its region; it knows which clusters lead towards the goal, not the exact way through them
+    or which of the doors between two clusters is best: that is the colony's to find."""
+    cells = np.concatenate([graph.node_cell, [endpoints.start_cell, endpoints.goal_cell]])
+    gx, gy = endpoints.goal_cell % graph.width, endpoints.goal_cell // graph.width
+    dx = np.abs(cells % graph.width - gx).astype(float)
+    dy = np.abs(cells // graph.width - gy).astype(float)
+    if kind == 'euclidean':
+        return np.hypot(dx, dy)
+    blind = np.maximum(dx, dy) + (SQRT2 - 1.0) * np.minimum(dx, dy)
+    if kind == 'octile':
+        return blind
+    near = np.nonzero(np.isfinite(endpoints.goal_cost))[0]
+    seeds = graph.node_region[near]
+    mean_dx, mean_dy = np.abs(graph.region_x - gx), np.abs(graph.region_y - gy)
+    from_mean = np.maximum(mean_dx, mean_dy) + (SQRT2 - 1.0) * np.minimum(mean_dx, mean_dy)
+    coarse = coarse_distance(graph.region_first, graph.region_to, graph.region_cost, seeds,
+                             from_mean[seeds], np.empty(HEAP_ENTRY * 1024))
+    region = graph.node_region
+    estimate = blind.copy()
+    reached = np.isfinite(coarse[region])
+    estimate[:graph.nodes][reached] = (coarse[region] + blind[:graph.nodes] -
+                                       from_mean[region])[reached]
+    start_region = graph.node_region[endpoints.start_to]
+    if start_region.size and np.isfinite(coarse[start_region]).any():
+        k = int(np.argmin(coarse[start_region]))
+        estimate[graph.nodes] = coarse[start_region[k]] + blind[graph.nodes] - \
+            from_mean[start_region[k]]
+    estimate[graph.nodes + 1] = 0.0
+    return np.maximum(estimate, 0.0)
+
+
+def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
+                goal: tuple[int, int], params, seed: int, budget: Budget, name: str,
+                warm_start=None) -> PlanResult:
+    """The colony of the module docstring from cell ``start`` to cell ``goal`` (both free and
+    connected), with the :class:`~wmr_planner.aco.AcoParams` ``params``.
+
+    Raises:
+        NoValidPath: no ant reached the goal.
+        PlannerTimedOut: the budget ran out before any ant reached the goal.
+    """
+    width = grid.width
+    start_cell, goal_cell = start[1] * width + start[0], goal[1] * width + goal[0]
+    endpoints = insert_endpoints(grid, graph, start_cell, goal_cell)
+    budget.check('joining start and goal to the cluster graph')
+    nodes, arcs, starts = graph.nodes, graph.arcs, endpoints.start_to.size
+    h = _heuristic(graph, endpoints, params.graph_heuristic)
+    start_arc_of = np.full(nodes + 2, -1, dtype=np.int64)
+    start_arc_of[endpoints.start_to] = np.arange(starts)
+    tau = np.ones(arcs + starts + nodes + 1)
+    warm = warm_start is not None and warm_start.fits(graph)
+    if warm:
+        tau[:] = warm_start.arc_values(graph, endpoints)
+    rng = seed_state(seed)
+    capacity = nodes + 3
+    stamp = np.zeros(nodes + 2, dtype=np.int64)
+    position, position_stamp = np.empty(nodes + 2, dtype=np.int64), np.zeros(nodes + 2,
+                                                                              dtype=np.int64)
+    tour_node, tour_arc = np.empty(capacity, dtype=np.int64), np.empty(capacity, dtype=np.int64)
+    best_node, best_arc = np.empty(capacity, dtype=np.int64), np.empty(capacity, dtype=np.int64)
+    degree = max(graph.max_degree, starts) + 2
+    weights, options = np.empty(degree), np.empty(degree, dtype=np.int64)
+    best, prev, via = np.empty(capacity), np.empty(capacity, dtype=np.int64), \
+        np.empty(capacity, dtype=np.int64)
+    out_node, out_arc = np.empty(capacity, dtype=np.int64), np.empty(capacity, dtype=np.int64)
+    corridor = np.zeros(graph.columns * graph.rows, dtype=np.int64)
+    distance, via_arc = np.empty(nodes + 2), np.empty(nodes + 2, dtype=np.int64)
+    state = np.zeros(nodes + 2, dtype=np.int64)
+    heap = np.empty(HEAP_ENTRY * 1024)
+    work = np.full(1, CLOCK_EVERY, dtype=np.int64)
+    lower_bound = octile_distance(start, goal)  # obstacle-free: no tour is shorter
+    best_length = np.inf
+    best_tour = best_tour_arcs = np.empty(0, dtype=np.int64)
+    history: list[float] = []
+    stall = 0
+    stop_reason = 'max_iterations'
+    iterations = 0
+    for iteration in range(params.max_iterations):
+        reason = budget.exhausted()
+        if reason:
+            stop_reason = reason
+            break
+        length, n, out_of_time = _iteration(
+            graph.arc_first, graph.arc_to, graph.arc_cost, graph.arc_reverse,
+            endpoints.start_to, endpoints.start_cost, start_arc_of, endpoints.goal_cost,
+            endpoints.direct_cost, h, tau, params.alpha, params.beta, params.ants,
+            params.local_search, rng, stamp, iteration * params.ants + 1, tour_node, tour_arc,
+            best_node, best_arc, weights, options, position, position_stamp, best, prev, via,
+            out_node, out_arc, work, budget.deadline)
+        iterations += 1
+        if n > 0 and params.local_search:
+            n, heap = _corridor_search(best_node, best_arc, n, graph.node_cluster,
+                                       graph.columns, graph.rows, graph.arc_first,
+                                       graph.arc_to, graph.arc_cost, graph.arc_tail,
+                                       endpoints.start_to, endpoints.start_cost,
+                                       endpoints.goal_cost, endpoints.direct_cost, corridor,
+                                       iteration + 1, distance, via_arc, state, heap)
+            length = _tour_cost(best_arc, n, arcs, starts, nodes, graph.arc_cost,
+                                endpoints.start_cost, endpoints.goal_cost,
+                                endpoints.direct_cost)
+        if n == 0 and not np.isfinite(best_length):
+            if out_of_time:
+                stop_reason = 'time_limit'
+                break
+            raise NoValidPath(f'no ant of {params.ants} reached the goal: the goal is not '
+                              'reachable from the start')
+        if length < best_length - _EPS:
+            best_length = length
+            best_tour, best_tour_arcs = best_node[:n].copy(), best_arc[:n].copy()
+            stall = 0
+        else:
+            stall += 1
+        if iteration == 0 and not warm:
+            tau[:] = 1.0 / (params.rho * best_length)  # MMAS: start at tau_max
+        _update_arcs(tau, params.rho, best_tour_arcs, len(best_tour_arcs), best_length,
+                     params.tau_ratio)
+        history.append(best_length * grid.resolution)
+        if best_length <= lower_bound + _EPS:
+            stop_reason = 'lower_bound'
+            break
+        if stall >= params.stall_iterations:
+            stop_reason = 'converged'
+            break
+        if out_of_time:
+            stop_reason = 'time_limit'
+            break
+    if not np.isfinite(best_length):
+        raise PlannerTimedOut(f'ACO {stop_reason.replace("_", " ")} after {iterations} '
+                              f'iterations ({budget.elapsed():.3f} s) before any ant reached '
+                              'the goal')
+    cells = refine(grid, graph, endpoints, best_tour)
+    if params.local_search:
+        cells = _local_search(grid, cells, budget, REFINE_WINDOW * graph.cluster_size)
+    xy = grid.flat_to_cells(cells)
+    return PlanResult(name, xy, path_length(xy) * grid.resolution, iterations,
+                      budget.elapsed(), stop_reason, _cluster_pheromone(graph, tau),
+                      tuple(history), graph.cluster_size,
+                      Trail.of_graph(graph, endpoints, tau))
+
+
+def _local_search(grid: PlanningGrid, cells: np.ndarray, budget: Budget,
+                  window: int) -> np.ndarray:
+    """The grid colony's tour local search on the refined path (octile segments between its
+    cells, by dynamic programming, spanning at most ``window`` cells of the path; until it
+    stops improving, at most 4 passes). A pass the budget interrupts leaves the path as it
+    was."""
+    tour = np.ascontiguousarray(cells, dtype=np.int64)
+    n = tour.size
+    m = remove_loops_sorted(tour, n)
+    scratch = (np.empty(n + 1), np.empty(n + 1, dtype=np.int64), np.empty(n + 1, dtype=np.int64),
+               np.empty(2 * n + 2, dtype=np.int64), np.empty(0, dtype=np.int64))
+    work = np.full(1, CLOCK_EVERY, dtype=np.int64)
+    for _pass in range(4):
+        before = m
+        length_before = path_length(grid.flat_to_cells(tour[:m]))
+        shortened = shorten(tour, m, grid.free_mask, grid.width, grid.height, *scratch, work,
+                            budget.deadline, window)
+        if shortened < 0:
+            break
+        m = shortened
+        if m == before and path_length(grid.flat_to_cells(tour[:m])) >= length_before - _EPS:
+            break
+    return tour[:m].copy()
+
+
+def _cluster_pheromone(graph: ClusterGraph, tau: np.ndarray) -> np.ndarray:
+    """(rows, columns) the largest pheromone on an arc leaving a node of each cluster."""
+    per_node = np.zeros(graph.nodes)
+    if graph.arcs:
+        tails = np.repeat(np.arange(graph.nodes), np.diff(graph.arc_first))
+        np.maximum.at(per_node, tails, tau[:graph.arcs])
+    per_cluster = np.zeros(graph.columns * graph.rows)
+    np.maximum.at(per_cluster, graph.node_cluster, per_node)
+    return per_cluster.reshape(graph.rows, graph.columns)
