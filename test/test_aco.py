@@ -110,7 +110,8 @@ def test_time_limit_is_watched_inside_an_iteration() -> None:
     inside the first ant's local search, which keeps its tour as walked: far longer than the
     optimum, which a finished local search reaches here (the octile lower bound)."""
     grid = PlanningGrid.from_lethal(np.zeros((300, 300), dtype=bool))
-    result = aco.plan(grid, (0, 0), (299, 299), params=AcoParams(alpha=0.0, beta=0.0),
+    result = aco.plan(grid, (0, 0), (299, 299),
+                      params=AcoParams(alpha=0.0, beta=0.0, max_grid_cells=300 * 300),
                       budget=Budget(time_limit=0.5), seed=1)
     assert result.stop_reason == 'time_limit' and result.iterations == 1
     assert_valid_grid_path(grid, result.cells, (0, 0), (299, 299))

@@ -527,9 +527,7 @@ def refine(grid: PlanningGrid, graph: ClusterGraph, endpoints: Endpoints,
     """The flat grid cells of a graph tour (node ids, start first, goal last): each arc inside
     a cluster becomes that cluster's shortest path (an in-cluster A*, the arc's exact cost),
     each arc across a border the step between its two cells."""
-    cells = np.where(tour == endpoints.start, endpoints.start_cell,
-                     np.where(tour == endpoints.goal, endpoints.goal_cell,
-                              graph.node_cell[np.minimum(tour, graph.nodes - 1)]))
+    cells = np.concatenate([graph.node_cell, [endpoints.start_cell, endpoints.goal_cell]])[tour]
     scratch = graph.cluster_size ** 2
     g_cost, parent = np.empty(scratch), np.empty(scratch, dtype=np.int64)
     closed, is_target = np.empty(scratch, dtype=np.uint8), np.zeros(scratch, dtype=np.uint8)
