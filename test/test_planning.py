@@ -127,6 +127,8 @@ def test_unreachable_goal_is_found_before_any_search(planner: str) -> None:
     def must_not_search() -> bool:
         raise AssertionError('the planner ran although the goal is unreachable')
 
+    grid.prepare()  # the regions, built once per map (the node does it at load)
+
     with pytest.raises(NoValidPath, match=r'goal cell \(39, 39\) is not connected'):
         plan_path(grid, (0.5, 0.5), (39.5, 39.5), planner=planner,
                   budget=Budget(should_stop=must_not_search))
