@@ -164,7 +164,7 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     zero_resolution = map_message(np.zeros((4, 4), dtype=bool), resolution=0.0)
     nan_resolution = map_message(np.zeros((4, 4), dtype=bool), resolution=math.nan)
     huge = map_message(np.zeros((1, 1), dtype=bool))
-    huge.info.width, huge.info.height, huge.data = 2000, 1000, []
+    huge.info.width, huge.info.height, huge.data = 5000, 4000, []
     nan_origin = map_message(np.zeros((4, 4), dtype=bool), origin=(math.nan, 0.0))
     rotated = map_message(np.zeros((4, 4), dtype=bool))
     rotated.info.origin.orientation.z, rotated.info.origin.orientation.w = 0.1, math.sqrt(0.99)
@@ -188,7 +188,7 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
          codes.INVALID_MAP, 'resolution must be a finite number > 0'),
         (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=nan_resolution),
          codes.INVALID_MAP, 'resolution must be a finite number > 0'),
-        (request(grid_message=huge), codes.INVALID_MAP, 'exceeds max_cells=1000000'),
+        (request(grid_message=huge), codes.INVALID_MAP, 'exceeds max_cells=16000000'),
         (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=nan_origin), codes.INVALID_MAP,
          'map origin must be finite'),
         (request(start=(0.5, 0.5), goal=(3.5, 3.5), grid_message=rotated), codes.INVALID_MAP,
@@ -216,13 +216,23 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     assert not rejected.successful and 'does not exist' in rejected.reason
     rejected = set_parameter(ros_probe, parameters, 'max_cells', 399)  # the own map has 400
     assert not rejected.successful and 'exceeds max_cells=399' in rejected.reason
-    assert set_parameter(ros_probe, parameters, 'max_planning_time', 0.001).successful
     maze = np.zeros((300, 300), dtype=bool)
     maze[150, :-2] = True  # A* must search half the map before it finds the gap
-    timed_out = ros_probe.call(client, request(start=(0.5, 0.5), goal=(0.5, 299.5),
-                                               planner='astar', grid_message=map_message(maze)))
+    maze_request = request(start=(0.5, 0.5), goal=(0.5, 299.5), planner='astar',
+                           grid_message=map_message(maze))
+    solved = ros_probe.call(client, maze_request)  # the map is prepared once, then kept
+    assert solved.error_code == codes.NONE, solved.error_msg
+    assert set_parameter(ros_probe, parameters, 'max_planning_time', 0.001).successful
+    timed_out = ros_probe.call(client, maze_request)
     assert timed_out.error_code == codes.TIMEOUT, timed_out.error_msg
     assert 'A* ran out of time' in timed_out.error_msg
+    # a map the planner has not seen is prepared within the request's budget too
+    big = map_message(np.zeros((1000, 1000), dtype=bool))
+    unprepared = ros_probe.call(client, request(start=(0.5, 0.5), goal=(9.5, 9.5),
+                                                grid_message=big))
+    assert unprepared.error_code == codes.TIMEOUT, unprepared.error_msg
+    assert "preparing the request's map (1000 x 1000 cells) did not fit in " \
+        'max_planning_time=0.001 s' in unprepared.error_msg
     assert set_parameter(ros_probe, parameters, 'max_planning_time', 5.0).successful
 
     maps_before = map_inbox.count()

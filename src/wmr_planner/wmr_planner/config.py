@@ -13,13 +13,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from wmr_planner.aco import HEURISTICS, AcoParams
+from wmr_planner.aco import GRAPH_HEURISTICS, HEURISTICS, AcoParams
 from wmr_planner.aco_thesis import ThesisAcoParams
 from wmr_planner.astar import AstarParams
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
 from wmr_planner.maps import THESIS_ROBOT_RADIUS, load_map_yaml, thesis_scenario
 from wmr_planner.planning import PLANNERS
+from wmr_planner.result import Budget
 
 __all__ = ['PARAMETERS', 'Parameter', 'PlannerConfig', 'build_config', 'build_grid',
            'check_size', 'default_values', 'planning_grid']
@@ -52,9 +53,17 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter('allow_unknown', False, 'plan through unknown (-1) cells'),
     Parameter('default_planner', 'aco', 'planner used when a request has planner_id ""; '
               f"one of {', '.join(PLANNERS)}"),
-    Parameter('max_planning_time', 5.0, '[s] time budget of one request', 0.001, 3600.0),
-    Parameter('max_cells', 1_000_000, 'maps with more cells are rejected (INVALID_MAP)',
+    Parameter('max_planning_time', 5.0, '[s] wall-clock budget of one request, all of it '
+              '(waiting for a planning slot, preparing a request map, search, smoothing)',
+              0.001, 3600.0),
+    Parameter('max_cells', 16_000_000, 'maps with more cells are rejected (INVALID_MAP)',
               1, 100_000_000),
+    Parameter('max_map_build_time', 60.0, '[s] longest the own map may take to load and '
+              'prepare; a map_yaml change that takes longer is refused', 0.1, 3600.0),
+    Parameter('max_concurrent_plans', 4, 'requests planned at once; more wait for a slot, '
+              'within their own max_planning_time (read at start-up)', 1, 64),
+    Parameter('request_map_cache', 2, 'request maps kept prepared, by content (0: none)',
+              0, 16),
     Parameter('smooth', True, 'post-process plans (line of sight, turning points); false: '
               'the response path is the grid path'),
     Parameter('shortcut', True, 'when smoothing, shortcut the path by line of sight'),
@@ -69,6 +78,14 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter('aco.heuristic', _ACO.heuristic,
               f"distance to the goal, obstacle-unaware: {', '.join(HEURISTICS)}"),
     Parameter('aco.local_search', _ACO.local_search, "shorten every ant's tour"),
+    Parameter('aco.max_grid_cells', _ACO.max_grid_cells, 'maps with at most this many cells '
+              'are walked cell by cell; larger ones on their cluster graph', 0, 100_000_000),
+    Parameter('aco.cluster_size', _ACO.cluster_size, '[cells] side of a cluster of the '
+              'cluster graph', 2, 1024),
+    Parameter('aco.graph_heuristic', _ACO.graph_heuristic, "the ants' distance to the goal "
+              f"on the cluster graph: {', '.join(GRAPH_HEURISTICS)}"),
+    Parameter('aco.warm_start', False, 'a request to a goal planned before on this map starts '
+              "from that colony's pheromone (plans then depend on earlier requests)"),
     Parameter('aco_thesis.ants', _THESIS.ants, 'ants per iteration (eq. 3.32 m)', 1, 1000),
     Parameter('aco_thesis.max_iterations', _THESIS.max_iterations, 'colony iterations',
               1, 100_000),
@@ -96,8 +113,12 @@ class PlannerConfig:
     default_planner: str
     max_planning_time: float
     max_cells: int
+    max_map_build_time: float
+    max_concurrent_plans: int
+    request_map_cache: int
     smooth: bool
     shortcut: bool
+    warm_start: bool
     # one parameter dataclass per planner of planning.PLANNERS, named after it
     aco: AcoParams
     aco_thesis: ThesisAcoParams
@@ -111,6 +132,10 @@ class PlannerConfig:
         """The fields that decide the map; when they change the map is rebuilt."""
         return (self.map_yaml, self.obstacles, self.scenario_seed, self.robot_radius,
                 self.occupied_threshold, self.allow_unknown, self.max_cells)
+
+    def prepare_key(self) -> tuple:
+        """The fields that decide what is built for the map once (the cluster graph)."""
+        return self.map_key() + (self.aco.max_grid_cells, self.aco.cluster_size)
 
 
 def default_values() -> dict[str, Any]:
@@ -156,28 +181,34 @@ def build_config(values: Mapping[str, Any]) -> PlannerConfig:
         occupied_threshold=merged['occupied_threshold'], allow_unknown=merged['allow_unknown'],
         default_planner=merged['default_planner'],
         max_planning_time=merged['max_planning_time'], max_cells=merged['max_cells'],
-        smooth=merged['smooth'], shortcut=merged['shortcut'], aco=aco, aco_thesis=aco_thesis,
-        astar=AstarParams(astar_limit if astar_limit > 0 else None))
+        max_map_build_time=merged['max_map_build_time'],
+        max_concurrent_plans=merged['max_concurrent_plans'],
+        request_map_cache=merged['request_map_cache'], smooth=merged['smooth'],
+        shortcut=merged['shortcut'], warm_start=merged['aco.warm_start'], aco=aco,
+        aco_thesis=aco_thesis, astar=AstarParams(astar_limit if astar_limit > 0 else None))
 
 
-def build_grid(config: PlannerConfig) -> PlanningGrid:
+def build_grid(config: PlannerConfig, budget: Budget | None = None) -> PlanningGrid:
     """The node's own map: the YAML map, or the thesis scenario; inflated by robot_radius.
 
     Raises:
         InvalidMap: unreadable map file, or more cells than ``max_cells``.
+        PlannerTimedOut: ``budget`` ran out while inflating.
     """
     if config.map_yaml:
         occupancy = load_map_yaml(config.map_yaml, config.max_cells)
     else:
         occupancy = thesis_scenario(config.obstacles, config.scenario_seed).occupancy
-    return planning_grid(occupancy, config)
+    return planning_grid(occupancy, config, budget)
 
 
-def planning_grid(occupancy: OccupancyGrid, config: PlannerConfig) -> PlanningGrid:
-    """Inflate a map with the configured robot; maps over ``max_cells`` are InvalidMap."""
+def planning_grid(occupancy: OccupancyGrid, config: PlannerConfig,
+                  budget: Budget | None = None) -> PlanningGrid:
+    """Inflate a map with the configured robot (under ``budget``); maps over ``max_cells`` are
+    InvalidMap."""
     check_size(occupancy.width, occupancy.height, config.max_cells)
     return PlanningGrid(occupancy, config.robot_radius, config.occupied_threshold,
-                        config.allow_unknown)
+                        config.allow_unknown, budget)
 
 
 def check_size(width: int, height: int, max_cells: int) -> None:
@@ -185,4 +216,3 @@ def check_size(width: int, height: int, max_cells: int) -> None:
     if width * height > max_cells:
         raise InvalidMap(f'map of {width} x {height} = {width * height} cells exceeds '
                          f'max_cells={max_cells}')
-

@@ -6,17 +6,26 @@ A thin adapter around :func:`wmr_planner.planning.plan_path`: it declares the pa
 transient local, depth 1, frame ``map``): ``/map`` (the un-inflated grid), ``/plan`` (the
 latest plan as driven), ``/planner/pheromone`` (the latest ACO pheromone scaled to 0-100) and,
 for requests with ``send_waypoints``, ``/waypoints`` (the same plan, for the controller).
-Requests run on a multi-threaded executor, so concurrent clients are all answered.
+
+What depends only on a map (inflation, connected regions, the cluster graph) is built when
+the map is loaded or changes, timed and logged ("map ready in ..."); maps sent in requests are
+prepared under the request's budget and kept by content (``request_map_cache``). Requests run
+on a multi-threaded executor; at most ``max_concurrent_plans`` plan at once, the others wait
+for a slot within their own ``max_planning_time``, so a burst is answered, late ones with
+TIMEOUT and the reason. Every long computation runs in slices that poll the node's stop flag,
+so SIGINT and SIGTERM end the node within a slice.
 """
 
 from __future__ import annotations
 
 import array
+import hashlib
 import math
 import sys
 import threading
 import time
 import traceback
+from collections import OrderedDict
 
 import numpy as np
 import rclpy
@@ -44,10 +53,17 @@ from wmr_planner.config import (
     check_size,
     planning_grid,
 )
-from wmr_planner.errors import GoalOutsideMap, InvalidMap, PlannerError, StartOutsideMap
+from wmr_planner.errors import (
+    GoalOutsideMap,
+    InvalidMap,
+    PlannerError,
+    PlannerTimedOut,
+    StartOutsideMap,
+)
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
-from wmr_planner.planning import plan_path, warm_up
-from wmr_planner.result import Budget
+from wmr_planner.pheromone import TrailStore
+from wmr_planner.planning import plan_path, prepare, warm_up
+from wmr_planner.result import SLICE, Budget
 
 MAP_FRAME = 'map'
 # In the simulator map and odom coincide; there is no TF tree to transform other frames.
@@ -56,9 +72,15 @@ ACCEPTED_FRAMES = ('', 'map', 'odom')
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST)
-# Deep enough that a burst of concurrent requests is queued, not dropped.
-SERVICE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+# Requests the middleware holds before the node takes them (and responses it holds for their
+# clients): a burst of up to this many concurrent requests is queued, not dropped. KEEP_LAST
+# drops the oldest beyond it (KEEP_ALL would block the clients, or the node on a response).
+SERVICE_DEPTH = 1000
+SERVICE_QOS = QoSProfile(depth=SERVICE_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+# Executor threads beyond the planning slots: requests waiting for a slot hold one each (the
+# rest wait in the middleware), and parameter and odometry callbacks need some free.
+SPARE_THREADS = 12
 
 
 def descriptor(parameter) -> ParameterDescriptor:
@@ -74,14 +96,35 @@ def descriptor(parameter) -> ParameterDescriptor:
     return result
 
 
-def yaw_of(orientation) -> float:
-    """[rad] yaw of a quaternion about z."""
-    return math.atan2(2.0 * (orientation.w * orientation.z + orientation.x * orientation.y),
-                      1.0 - 2.0 * (orientation.y ** 2 + orientation.z ** 2))
+def unit_quaternion(q: Quaternion) -> Quaternion:
+    """The quaternion normalised, or the identity if it is zero or not finite.
+
+    Components are scaled by the largest first, so even 1e308 ones normalise (their squares
+    would overflow to inf, and dividing by an infinite norm gave (0, 0, 0, 0))."""
+    values = (q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in values):
+        return Quaternion(w=1.0)
+    scale = max(abs(v) for v in values)
+    if scale == 0.0:
+        return Quaternion(w=1.0)
+    x, y, z, w = (v / scale for v in values)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)  # in [1, 2]: no overflow
+    return Quaternion(x=x / norm, y=y / norm, z=z / norm, w=w / norm)
 
 
-def grid_from_message(message: OccupancyGridMsg, config: PlannerConfig) -> PlanningGrid:
-    """The request's map, checked (size, layout, resolution, unrotated origin) and inflated."""
+def request_map_key(message: OccupancyGridMsg, data: bytes, config: PlannerConfig) -> bytes:
+    """What decides a request map's planning grid: its cells, geometry and the robot."""
+    info = message.info
+    digest = hashlib.blake2b(data, digest_size=20)
+    digest.update(repr((info.width, info.height, info.resolution, info.origin.position.x,
+                        info.origin.position.y, config.robot_radius, config.occupied_threshold,
+                        config.allow_unknown)).encode())
+    return digest.digest()
+
+
+def occupancy_from_message(message: OccupancyGridMsg, data: bytes,
+                           config: PlannerConfig) -> OccupancyGrid:
+    """The request's map, checked (size, layout, resolution, unrotated origin)."""
     info = message.info
     check_size(info.width, info.height, config.max_cells)
     origin = info.origin
@@ -89,15 +132,13 @@ def grid_from_message(message: OccupancyGridMsg, config: PlannerConfig) -> Plann
               origin.orientation.y, origin.orientation.z, origin.orientation.w)
     if not all(math.isfinite(v) for v in values):
         raise InvalidMap('map origin must be finite')
-    q = origin.orientation
-    norm = math.sqrt(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2)
-    if norm > 0.0 and (abs(q.x) > 1e-9 or abs(q.y) > 1e-9 or abs(yaw_of(q)) > 1e-9):
+    q = unit_quaternion(origin.orientation)
+    if abs(q.x) > 1e-9 or abs(q.y) > 1e-9 or abs(q.z) > 1e-9:
         raise InvalidMap('rotated map origins are not supported (origin orientation must be '
                          'the identity)')
-    data = np.frombuffer(bytes(message.data), dtype=np.int8)
-    occupancy = OccupancyGrid.from_row_major(data, info.width, info.height, info.resolution,
-                                             (origin.position.x, origin.position.y))
-    return planning_grid(occupancy, config)
+    return OccupancyGrid.from_row_major(np.frombuffer(data, dtype=np.int8), info.width,
+                                        info.height, info.resolution,
+                                        (origin.position.x, origin.position.y))
 
 
 def occupancy_message(occupancy: OccupancyGrid, data: np.ndarray, stamp) -> OccupancyGridMsg:
@@ -131,13 +172,51 @@ def path_message(points: np.ndarray, goal_orientation, stamp) -> Path:
     return path
 
 
-def unit_quaternion(q: Quaternion) -> Quaternion:
-    """The quaternion normalised, or the identity if it is zero or not finite."""
-    values = (q.x, q.y, q.z, q.w)
-    norm = math.sqrt(sum(v * v for v in values)) if all(math.isfinite(v) for v in values) else 0.0
-    if norm < 1e-9:
-        return Quaternion(w=1.0)
-    return Quaternion(x=q.x / norm, y=q.y / norm, z=q.z / norm, w=q.w / norm)
+class PreparedMap:
+    """A planning grid with what was built for it once, and how long that took."""
+
+    def __init__(self, grid: PlanningGrid, timings: dict[str, float]) -> None:
+        self.grid = grid
+        self.timings = timings
+        self.trails = TrailStore()  # the latest colony trail per goal (aco.warm_start)
+
+    def ready_text(self) -> str:
+        parts = ', '.join(f'{name} {seconds:.3f} s' for name, seconds in self.timings.items())
+        return f'map ready in {sum(self.timings.values()):.3f} s ({parts})'
+
+
+class RequestMapCache:
+    """Request maps prepared before, by content; at most ``capacity`` (least recently used
+    dropped first). Thread-safe; a map being prepared by one request is prepared once."""
+
+    def __init__(self) -> None:
+        self._maps: OrderedDict[bytes, PreparedMap] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: bytes) -> PreparedMap | None:
+        with self._lock:
+            prepared = self._maps.get(key)
+            if prepared is not None:
+                self._maps.move_to_end(key)
+            return prepared
+
+    def put(self, key: bytes, prepared: PreparedMap, capacity: int) -> None:
+        with self._lock:
+            if capacity <= 0:
+                self._maps.clear()
+                return
+            self._maps[key] = prepared
+            self._maps.move_to_end(key)
+            while len(self._maps) > capacity:
+                self._maps.popitem(last=False)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._maps.clear()
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._maps)
 
 
 class PlannerNode(Node):
@@ -148,20 +227,24 @@ class PlannerNode(Node):
         for parameter in PARAMETERS:
             self.declare_parameter(parameter.name, parameter.default, descriptor(parameter))
         self.lock = threading.Lock()
+        # set at shutdown: every long computation polls it (with the context) between slices
+        self.stopping = threading.Event()
         self.config = build_config(self.parameter_values())
-        self.grid: PlanningGrid | None = None
+        self.own_map: PreparedMap | None = None
         self.map_error = ''
+        self.request_maps = RequestMapCache()
+        self.slots = threading.BoundedSemaphore(self.config.max_concurrent_plans)
         self.odometry: tuple[float, float] | None = None
         # validated by parameters_callback, applied by parameters_applied_callback: the new
         # configuration and, when its map changed, the map it built (None: map unchanged)
-        self.pending: tuple[PlannerConfig, PlanningGrid | None] | None = None
+        self.pending: tuple[PlannerConfig, PreparedMap | None] | None = None
         self.map_publisher = self.create_publisher(OccupancyGridMsg, 'map', LATCHED)
         self.plan_publisher = self.create_publisher(Path, 'plan', LATCHED)
         self.waypoints_publisher = self.create_publisher(Path, 'waypoints', LATCHED)
         self.pheromone_publisher = self.create_publisher(OccupancyGridMsg, 'planner/pheromone',
                                                          LATCHED)
-        self.load_map(self.config)
         warm_up()  # load the numba kernels now, not in the first request
+        self.load_map(self.config)
         self.add_on_set_parameters_callback(self.parameters_callback)
         self.add_post_set_parameters_callback(self.parameters_applied_callback)
         self.odom_subscription = self.create_subscription(
@@ -173,6 +256,9 @@ class PlannerNode(Node):
         self.get_logger().info(f'planner ready: default planner {self.config.default_planner}, '
                                f'{self.map_description()}, serving /plan_path')
 
+    def should_stop(self) -> bool:
+        return self.stopping.is_set() or not self.context.ok()
+
     # --- parameters -------------------------------------------------------------------
 
     def parameter_values(self, changes=()) -> dict:
@@ -181,45 +267,88 @@ class PlannerNode(Node):
         return values
 
     def parameters_callback(self, changes) -> SetParametersResult:
+        names = {change.name for change in changes}
+        if 'max_concurrent_plans' in names:
+            return SetParametersResult(successful=False, reason='max_concurrent_plans is read '
+                                       'at start-up only')
         try:
             config = build_config(self.parameter_values(changes))
             # a new map is built now, so one that cannot be loaded is rejected before accepting
-            grid = build_grid(config) if config.map_key() != self.config.map_key() else None
+            prepared = None
+            if config.map_key() != self.config.map_key():
+                prepared = self.build_map(config)
+            elif config.prepare_key() != self.config.prepare_key() and self.own_map is not None:
+                prepared = self.prepare_map(self.own_map.grid, config, {})
         except (ValueError, PlannerError) as error:
             return SetParametersResult(successful=False, reason=str(error))
-        self.pending = (config, grid)
+        self.pending = (config, prepared)
         return SetParametersResult(successful=True)
 
     def parameters_applied_callback(self, _changes) -> None:
         pending, self.pending = self.pending, None
         if pending is None:
             return
-        config, grid = pending
+        config, prepared = pending
+        map_changed = config.map_key() != self.config.map_key()
         self.config = config
-        if grid is not None:
-            self.load_map(config, grid)
+        if config.request_map_cache == 0 or map_changed:
+            self.request_maps.clear()
+        if prepared is not None:
+            self.install_map(prepared, publish=map_changed)
 
-    def load_map(self, config: PlannerConfig, grid: PlanningGrid | None = None) -> None:
-        """Install the own map: ``grid`` if already built, else built from ``config``; on
-        failure keep serving, answering own-map requests INVALID_MAP."""
-        if grid is None:
-            try:
-                grid = build_grid(config)
-            except PlannerError as error:
-                with self.lock:
-                    self.grid, self.map_error = None, str(error)
-                self.get_logger().error(f'no map: {error}')
-                return
+    def build_map(self, config: PlannerConfig) -> PreparedMap:
+        """Load, inflate and prepare the own map, within ``max_map_build_time``.
+
+        Raises:
+            PlannerError: the map cannot be loaded (INVALID_MAP) or prepared in time."""
+        budget = Budget(config.max_map_build_time, self.should_stop)
+        began = time.perf_counter()
+        try:
+            grid = build_grid(config, budget)
+        except PlannerTimedOut as error:
+            raise PlannerTimedOut(f'the map could not be built within max_map_build_time='
+                                  f'{config.max_map_build_time} s: {error}') from None
+        return self.prepare_map(grid, config, {'load and inflation':
+                                               time.perf_counter() - began}, budget)
+
+    def prepare_map(self, grid: PlanningGrid, config: PlannerConfig, timings: dict,
+                    budget: Budget | None = None) -> PreparedMap:
+        budget = budget or Budget(config.max_map_build_time, self.should_stop)
+        try:
+            timings.update(prepare(grid, config.aco, budget))
+        except PlannerTimedOut as error:
+            raise PlannerTimedOut(f'the map could not be prepared within max_map_build_time='
+                                  f'{config.max_map_build_time} s: {error}') from None
+        return PreparedMap(grid, timings)
+
+    def load_map(self, config: PlannerConfig) -> None:
+        """Install the own map built from ``config``; on failure keep serving, answering
+        own-map requests INVALID_MAP."""
+        try:
+            prepared = self.build_map(config)
+        except PlannerError as error:
+            with self.lock:
+                self.own_map, self.map_error = None, str(error)
+            self.get_logger().error(f'no map: {error}')
+            return
+        self.install_map(prepared)
+
+    def install_map(self, prepared: PreparedMap, publish: bool = True) -> None:
         with self.lock:
-            self.grid, self.map_error = grid, ''
-        self.map_publisher.publish(occupancy_message(grid.occupancy, grid.occupancy.data,
-                                                     self.get_clock().now().to_msg()))
-        self.get_logger().info(f'map: {self.map_description()}')
+            old, self.own_map, self.map_error = self.own_map, prepared, ''
+        grid = prepared.grid
+        if old is not None and (old.grid.width, old.grid.height) == (grid.width, grid.height):
+            prepared.trails = old.trails  # trails name cells: they carry over to the new map
+        if publish:
+            self.map_publisher.publish(occupancy_message(grid.occupancy, grid.occupancy.data,
+                                                         self.get_clock().now().to_msg()))
+        self.get_logger().info(f'map: {self.map_description()}; {prepared.ready_text()}')
 
     def map_description(self) -> str:
-        grid, config = self.grid, self.config
-        if grid is None:
+        prepared, config = self.own_map, self.config
+        if prepared is None:
             return f'no map ({self.map_error})'
+        grid = prepared.grid
         source = config.map_yaml or (f'thesis scenario with {config.obstacles} obstacles, '
                                      f'seed {config.scenario_seed}')
         return (f'{source}: {grid.width} x {grid.height} cells of {grid.resolution} m, '
@@ -236,14 +365,13 @@ class PlannerNode(Node):
         began = time.perf_counter()
         config = self.config
         planner = request.planner_id or config.default_planner
+        budget = Budget(config.max_planning_time, self.should_stop)
         try:
-            grid = self.request_grid(request, config)
-            start = self.request_start(request)
-            goal = pose_position(request.goal, 'goal', GoalOutsideMap)
-            plan = plan_path(grid, start, goal, planner=planner,
-                             params=config.params_for(planner), seed=request.seed,
-                             budget=Budget(config.max_planning_time),
-                             smooth_path=config.smooth, shortcut=config.shortcut)
+            self.wait_for_slot(budget, config)
+            try:
+                plan, prepared = self.plan(request, config, planner, budget)
+            finally:
+                self.slots.release()
         except PlannerError as error:
             response.error_code, response.error_msg = error.code, str(error)
             self.get_logger().warning(f'PlanPath ({planner}) failed [{error.code}]: {error}')
@@ -264,24 +392,81 @@ class PlannerNode(Node):
         if request.send_waypoints:
             self.waypoints_publisher.publish(response.path)
         if plan.result.pheromone is not None:
-            self.publish_pheromone(grid, plan.result.pheromone, stamp)
+            self.publish_pheromone(prepared.grid, plan.result.pheromone,
+                                   plan.result.pheromone_cell_size, stamp)
         fill_time(response, began)
         self.get_logger().info(
             f'PlanPath ({planner}, seed {request.seed}): {len(plan.points)} waypoints, '
             f'{plan.length:.3f} m driven, {plan.raw_length:.3f} m on the grid, '
             f'{plan.result.iterations} iterations ({plan.result.stop_reason}), '
-            f'{plan.result.planning_time * 1e3:.1f} ms')
+            f'{(time.perf_counter() - began) * 1e3:.1f} ms')
         return response
 
-    def request_grid(self, request: PlanPath.Request, config: PlannerConfig) -> PlanningGrid:
+    def wait_for_slot(self, budget: Budget, config: PlannerConfig) -> None:
+        """Take one of the ``max_concurrent_plans`` planning slots, waiting within the budget.
+
+        Raises:
+            PlannerTimedOut: the budget ran out (or the node is stopping) first."""
+        while not self.slots.acquire(timeout=SLICE):
+            reason = budget.exhausted()
+            if reason:
+                raise PlannerTimedOut(
+                    f'the request {"ran out of time" if reason == "time_limit" else "was stopped"}'
+                    f' after {budget.elapsed():.3f} s waiting for one of the '
+                    f'{config.max_concurrent_plans} planning slots (max_concurrent_plans): the '
+                    'planner is busy with other requests')
+
+    def plan(self, request: PlanPath.Request, config: PlannerConfig, planner: str,
+             budget: Budget):
+        prepared = self.request_map(request, config, budget)
+        start = self.request_start(request)
+        goal = pose_position(request.goal, 'goal', GoalOutsideMap)
+        warm = None
+        goal_cell = None
+        if config.warm_start and planner == 'aco':
+            cell = prepared.grid.world_to_cell(*goal)
+            if prepared.grid.contains_cell(cell):
+                goal_cell = cell[1] * prepared.grid.width + cell[0]
+                warm = prepared.trails.get(goal_cell)
+        plan = plan_path(prepared.grid, start, goal, planner=planner,
+                         params=config.params_for(planner), seed=request.seed, budget=budget,
+                         smooth_path=config.smooth, shortcut=config.shortcut, warm_start=warm)
+        if goal_cell is not None and plan.result.trail is not None:
+            prepared.trails.put(plan.result.trail)
+        return plan, prepared
+
+    def request_map(self, request: PlanPath.Request, config: PlannerConfig,
+                    budget: Budget) -> PreparedMap:
+        """The own map, or the request's (prepared under the budget, or from the cache)."""
         if request.map.info.width == 0:
             with self.lock:
-                grid, error = self.grid, self.map_error
-            if grid is None:
+                prepared, error = self.own_map, self.map_error
+            if prepared is None:
                 raise InvalidMap(f'the planner has no map of its own ({error}); send one in '
                                  'the request')
-            return grid
-        return grid_from_message(request.map, config)
+            return prepared
+        message = request.map
+        check_size(message.info.width, message.info.height, config.max_cells)
+        data = bytes(message.data)
+        key = request_map_key(message, data, config)
+        prepared = self.request_maps.get(key)
+        if prepared is not None:
+            return prepared
+        began = time.perf_counter()
+        doing = "preparing the request's map"
+        try:
+            grid = planning_grid(occupancy_from_message(message, data, config), config, budget)
+            timings = {'inflation': time.perf_counter() - began}
+            timings.update(prepare(grid, config.aco, budget))
+        except PlannerTimedOut as error:
+            raise PlannerTimedOut(f'{doing} ({message.info.width} x {message.info.height} '
+                                  f'cells) did not fit in max_planning_time='
+                                  f'{config.max_planning_time} s: {error}') from None
+        prepared = PreparedMap(grid, timings)
+        self.request_maps.put(key, prepared, config.request_map_cache)
+        self.get_logger().info(f'request map {grid.width} x {grid.height}: '
+                               f'{prepared.ready_text()}')
+        return prepared
 
     def request_start(self, request: PlanPath.Request) -> tuple[float, float]:
         if request.use_start:
@@ -292,10 +477,17 @@ class PlannerNode(Node):
                                'send the start with use_start true or wait for the robot')
         return odometry
 
-    def publish_pheromone(self, grid: PlanningGrid, pheromone: np.ndarray, stamp) -> None:
+    def publish_pheromone(self, grid: PlanningGrid, pheromone: np.ndarray, cell_size: int,
+                          stamp) -> None:
+        """round(100 tau / max tau) as a grid over the map: per cell, or per cluster (a
+        coarser grid with the map's origin) for the colony on the cluster graph."""
         peak = float(pheromone.max())
         scaled = np.rint(100.0 * pheromone / peak) if peak > 0.0 else np.zeros_like(pheromone)
-        self.pheromone_publisher.publish(occupancy_message(grid.occupancy, scaled, stamp))
+        occupancy = grid.occupancy
+        if cell_size > 1:
+            occupancy = OccupancyGrid(scaled.astype(np.int8), grid.resolution * cell_size,
+                                      grid.occupancy.origin)
+        self.pheromone_publisher.publish(occupancy_message(occupancy, scaled, stamp))
 
 
 def pose_position(pose: PoseStamped, what: str, error: type) -> tuple[float, float]:
@@ -316,9 +508,11 @@ def fill_time(response: PlanPath.Response, began: float) -> PlanPath.Response:
 def main(args=None) -> int:
     rclpy.init(args=args)
     node = None
+    executor = None
     try:
         node = PlannerNode()
-        executor = MultiThreadedExecutor(num_threads=4)
+        executor = MultiThreadedExecutor(
+            num_threads=node.config.max_concurrent_plans + SPARE_THREADS)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -332,6 +526,10 @@ def main(args=None) -> int:
         # the executor can fail to build its wait set while SIGINT shuts the context down
         # (rclpy's RCLError is a RuntimeError): a clean exit all the same
     finally:
+        if node is not None:
+            node.stopping.set()  # running plans stop at their next slice
+        if executor is not None:
+            executor.shutdown(timeout_sec=5.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
