@@ -133,31 +133,41 @@ def _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps, stay, 
 
 @njit(cache=True, nogil=True)
 def _thesis_iteration(free, width, height, start, goal, tau, alpha, rho, resolution, ants,
-                      max_steps, stay, rng, tours, counts, lengths, stamp, first_ant_id,
-                      work, deadline) -> bool:
+                      max_steps, stay, rng, tour, best_tour, deposits, stamp, first_ant_id,
+                      work, deadline):
     """All ants, then eq. 3.32 (evaporation) and eq. 3.33 (deposit 1/L, L in metres).
 
-    Returns True, pheromone untouched, if the clock passed ``deadline`` before the last ant."""
+    Each ant's deposits are summed in ``deposits`` as it finishes (the ants all read the
+    pheromone of the iteration's start, so deposits wait for the colony), and only the
+    iteration's shortest tour is kept: memory O(cells + max_steps), whatever ``ants``.
+    Returns (whether the clock passed ``deadline`` before the last ant: then the pheromone is
+    untouched, the best tour's cell count (0: no ant reached the goal), its length [m])."""
+    best_n, best_length = 0, np.inf
+    touched = 0
     for ant in range(ants):
         n, length = _thesis_walk(free, width, height, start, goal, tau, alpha, max_steps,
-                                 stay, rng, tours[ant])
-        counts[ant] = n
-        lengths[ant] = length * resolution
+                                 stay, rng, tour)
+        if n > 0:
+            length *= resolution
+            deposit = 1.0 / length
+            ant_id = first_ant_id + ant
+            for k in range(n):
+                cell = tour[k]
+                if stamp[cell] != ant_id:  # once per cell of the tour
+                    stamp[cell] = ant_id
+                    deposits[cell] += deposit
+            touched += n
+            if length < best_length:  # the first of equally short tours, as argmin
+                best_n, best_length = n, length
+                best_tour[:n] = tour[:n]
         if spend(work, 9 * max_steps, deadline) and ant + 1 < ants:
-            return True
+            for k in range(deposits.size):
+                deposits[k] = 0.0
+            return True, best_n, best_length
     for k in range(tau.size):
-        tau[k] *= 1.0 - rho
-    for ant in range(ants):
-        if counts[ant] == 0:
-            continue  # L = infinity: no deposit
-        deposit = 1.0 / lengths[ant]
-        ant_id = first_ant_id + ant
-        for k in range(counts[ant]):
-            cell = tours[ant, k]
-            if stamp[cell] != ant_id:  # once per cell of the tour
-                stamp[cell] = ant_id
-                tau[cell] += deposit
-    return False
+        tau[k] = tau[k] * (1.0 - rho) + deposits[k]
+        deposits[k] = 0.0
+    return False, best_n, best_length
 
 
 def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams | None = None,
@@ -178,9 +188,9 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams
     start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
     tau = np.full(width * height, params.tau0)
     rng = seed_state(seed)
-    tours = np.empty((params.ants, params.max_steps + 1), dtype=np.int64)
-    counts = np.zeros(params.ants, dtype=np.int64)
-    lengths = np.empty(params.ants)
+    tour = np.empty(params.max_steps + 1, dtype=np.int64)
+    iteration_tour = np.empty(params.max_steps + 1, dtype=np.int64)
+    deposits = np.zeros(width * height)
     stamp = np.zeros(width * height, dtype=np.int64)
     work = np.full(1, CLOCK_EVERY, dtype=np.int64)  # the first check reads the clock
     best_length, best_tour = np.inf, None  # best so far
@@ -193,17 +203,18 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: ThesisAcoParams
         if reason:
             stop_reason = reason
             break
-        if _thesis_iteration(free, width, height, start_index, goal_index, tau, params.alpha,
-                             params.rho, grid.resolution, params.ants, params.max_steps,
-                             params.include_current_cell, rng, tours, counts, lengths, stamp,
-                             iteration * params.ants + 1, work, budget.deadline):
+        out_of_time, n, length = _thesis_iteration(
+            free, width, height, start_index, goal_index, tau, params.alpha, params.rho,
+            grid.resolution, params.ants, params.max_steps, params.include_current_cell, rng,
+            tour, iteration_tour, deposits, stamp, iteration * params.ants + 1, work,
+            budget.deadline)
+        if out_of_time:
             stop_reason = 'time_limit'
             break
         iterations += 1
         last_length, last_tour = np.inf, None
-        if counts.any():
-            ant = int(np.argmin(np.where(counts > 0, lengths, np.inf)))
-            last_length, last_tour = float(lengths[ant]), tours[ant, :counts[ant]].copy()
+        if n > 0:
+            last_length, last_tour = float(length), iteration_tour[:n].copy()
             if last_length < best_length:
                 best_length, best_tour = last_length, last_tour
         history.append(best_length)

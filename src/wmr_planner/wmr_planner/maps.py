@@ -47,6 +47,7 @@ __all__ = [
     'office_floor',
     'parse_movingai_map',
     'thesis_scenario',
+    'write_map_yaml',
 ]
 
 MAP_MODES = ('trinary', 'scale', 'raw')
@@ -299,6 +300,23 @@ def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) ->
     cells = image_file_to_occupancy(image_path, max_cells, mode, negate, occupied_thresh,
                                     free_thresh)
     return OccupancyGrid(cells, resolution, (origin[0], origin[1]))
+
+
+def write_map_yaml(occupancy: OccupancyGrid, path: str | os.PathLike[str]) -> Path:
+    """Save a map as nav2_map_saver does in trinary mode: ``<name>.pgm`` beside the YAML,
+    free 254, occupied 0, unknown 205, thresholds 0.65 and 0.25 (so loading it gives back the
+    same cells: 100 for any value >= 65, 0 below 65, -1 unknown). Returns the YAML path."""
+    path = Path(path)
+    image = path.with_suffix('.pgm')
+    data = occupancy.data
+    pixels = np.where(data == UNKNOWN, 205, np.where(data >= 65, 0, 254)).astype(np.uint8)
+    header = f'P5\n{occupancy.width} {occupancy.height}\n255\n'.encode()
+    image.write_bytes(header + np.ascontiguousarray(pixels[::-1]).tobytes())
+    ox, oy = occupancy.origin
+    path.write_text(f'image: {image.name}\nmode: trinary\nresolution: {occupancy.resolution}\n'
+                    f'origin: [{ox}, {oy}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\n'
+                    'free_thresh: 0.25\n')
+    return path
 
 
 # --- Moving AI ------------------------------------------------------------------------------
