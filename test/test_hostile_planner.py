@@ -64,10 +64,11 @@ def write_map(directory: Path, name: str, lethal: np.ndarray, resolution: float)
 def start_planner(graph, probe, name: str = 'planner', **parameters):
     from wmr_msgs.srv import PlanPath
 
+    service = 'plan_path' if name == 'planner' else f'{name}/plan_path'
     process = graph.start('wmr_planner', 'planner', name=name,
-                          parameters={'use_sim_time': False, **parameters})
-    client = probe.node.create_client(PlanPath, f'{name}/plan_path' if name != 'planner'
-                                      else 'plan_path')
+                          parameters={'use_sim_time': False, **parameters},
+                          remappings={'plan_path': service})
+    client = probe.node.create_client(PlanPath, service)
     assert client.wait_for_service(timeout_sec=60.0), 'planner did not come up'
     return process, client
 
@@ -132,8 +133,11 @@ def test_d4_d3_d6_map_files_that_used_to_hang_crash_or_exhaust_memory(graph, ros
     fine = write_map(tmp_path, 'fine', np.eye(50, dtype=bool), 1e-9)
     process, client = start_planner(graph, ros_probe, map_yaml=str(small), robot_radius=0.4)
     assert process.alive()
+    # the obstacle's 8 cells of radius span the map's 6 rows: no way past it
     own = call(ros_probe, client, plan_request(start=(0.025, 0.025), goal=(1.975, 0.275)))
-    assert own.error_code == codes.START_OCCUPIED, own.error_msg
+    assert own.error_code == codes.NO_VALID_PATH, own.error_msg
+    beside = call(ros_probe, client, plan_request(start=(0.025, 0.025), goal=(0.3, 0.275)))
+    assert beside.error_code == codes.NONE, beside.error_msg
 
     result = set_parameter(ros_probe, 'map_yaml', str(fine))
     assert result.successful, result.reason
@@ -196,11 +200,19 @@ def test_d1_d2_float_extremes(graph, ros_probe) -> None:
 
 def test_d5_a_burst_of_200_concurrent_requests_is_answered(graph, ros_probe) -> None:
     """D5: 200 concurrent requests lost ~90 silently (the service queue was 100 deep and taken
-    only as executor threads freed up). The queue holds 1000 and every request is answered."""
+    only as the 4 executor threads freed up). The queue holds 1000 and every request is
+    answered. The clients keep 1000 responses: a service's responses reach every client of it
+    (rmw_fastrtps), so under a burst a client with rclpy's default depth of 10 can have its own
+    pushed out by the others' (on main, with these clients, ~85 requests were never answered)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     from wmr_msgs.srv import PlanPath
 
-    _process, first = start_planner(graph, ros_probe)
-    clients = [first] + [ros_probe.node.create_client(PlanPath, 'plan_path') for _ in range(199)]
+    start_planner(graph, ros_probe)
+    deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+    clients = [ros_probe.node.create_client(PlanPath, 'plan_path', qos_profile=deep)
+               for _ in range(200)]
     for client in clients:
         assert client.wait_for_service(timeout_sec=60.0)
         # one answered request per client first: a client whose response reader the server
@@ -265,11 +277,14 @@ def test_attacks_that_already_passed(graph, ros_probe) -> None:
     worker.start()
     for value in (0.0, 0.3, 0.45, 0.4):
         assert set_parameter(ros_probe, 'robot_radius', value).successful
-    for name, value, reason in [('robot_radius', math.nan, 'robot_radius must be in'),
-                                ('max_planning_time', -1.0, 'max_planning_time must be in'),
-                                ('aco.ants', 10**9, 'aco.ants must be in'),
+    for name, value, reason in [('robot_radius', math.nan, 'out of range'),
+                                ('max_planning_time', -1.0, 'out of range'),
+                                ('aco.ants', 10**9, 'out of range'),
+                                ('aco.rho', 1.0, 'rho must be in (0, 1)'),
+                                ('default_planner', 'rrt', 'default_planner must be one of'),
                                 ('max_concurrent_plans', 2, 'read at start-up only'),
-                                ('obstacles', 31, 'obstacles must be in')]:
+                                ('map_yaml', '/nonexistent.yaml', 'does not exist'),
+                                ('obstacles', 31, 'out of range')]:
         result = set_parameter(ros_probe, name, value)
         assert not result.successful and reason in result.reason, (name, result.reason)
     assert set_parameter(ros_probe, 'obstacles', 7).successful
