@@ -4,7 +4,17 @@ Suites (all planned from a cell to a cell on the un-smoothed grid, raw lengths):
 
 - thesis: the thesis scenarios, 1..10 obstacles x map seeds 1..10 (colony seed = map seed);
 - circles: 100 x 100 maps of 1 m cells with 30 random circles (radius 2-6 m), corner to corner;
-- movingai: the 409 scenarios of the Moving AI sample (data/movingai).
+- movingai: the 409 scenarios of the Moving AI sample (data/movingai);
+- real maps (issue 11): Nav2's depot and warehouse (data/maps) and a generated 200 x 200 m office
+  floor of 16M cells (``wmr_planner.maps.office_floor``, seed 1), robot_radius 0.22 m, default
+  parameters, 10 seeded far pairs each (start and goal at least half the map's diagonal apart,
+  in its largest region), every request through ``plan_path`` under the default 5 s budget:
+  map-ready time (load, inflation, regions, cluster graph), ``aco`` and ``astar`` median/max
+  time, raw length / the 8-connected optimum (A*'s) and driven length / A*'s driven length
+  (the same smoothing), the budget overrun on the hardest pairs with a 50 ms budget and with a
+  stop callable after 50 ms, and the bench process's peak RSS; then a planner process on the
+  16M floor answering 4 concurrent ``aco`` requests, then 4 concurrent ``astar`` ones, with its
+  peak RSS (VmHWM of /proc/<pid>/status) before and after.
 
 For each suite it prints the raw-length ratio to the A* optimum (mean, worst, share optimal) and
 the median planning time, for ``aco``, ``aco_thesis`` (step limit 5 x the map side: 100 on the
@@ -15,16 +25,22 @@ goal, ants die in dead ends), run on a subset because it is slow. Times are also
 ratios to A* in the same run; absolute times depend on the machine.
 
 Targets: thesis mean <= 1.005, worst <= 1.03, median <= 50 ms; circles mean <= 1.02, median
-<= 2 s; movingai mean <= 1.02.
+<= 2 s; movingai mean <= 1.02. Real maps (issue 11): warehouse aco median <= 250 ms, worst
+<= 1 s; 16M floor aco median <= 1 s, worst <= 2 s; raw mean <= 1.01 and worst <= 1.03 x the
+optimum on both; driven no longer than A*'s (mean ratio <= 1.0); astar median <= 150 ms on the
+warehouse and never TIMEOUT; overrun <= 50 ms; 4 concurrent requests on 16M cells < 2 GB.
 
-    python bench/planner_bench.py [--quick]
+    python bench/planner_bench.py [--quick]   # --quick: a smoke run, no 16M floor
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import resource
 import sys
+import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,17 +50,25 @@ import numpy as np
 from wmr_planner import aco, aco_thesis, astar
 from wmr_planner.aco import AcoParams
 from wmr_planner.aco_thesis import ThesisAcoParams
-from wmr_planner.errors import PlannerError
+from wmr_planner.errors import PlannerError, PlannerTimedOut
 from wmr_planner.grid import MOTIONS, PlanningGrid
 from wmr_planner.maps import (
     circle_scenario,
+    load_map_yaml,
     load_movingai_map,
     load_movingai_scenarios,
+    office_floor,
     thesis_scenario,
+    write_map_yaml,
 )
-from wmr_planner.planning import warm_up
+from wmr_planner.planning import plan_path, prepare, warm_up
+from wmr_planner.result import Budget
 
 MOVINGAI = Path(__file__).resolve().parent.parent / 'data' / 'movingai'
+MAPS = Path(__file__).resolve().parent.parent / 'data' / 'maps'
+REAL_ROBOT_RADIUS = 0.22  # [m] the issue's real-map benchmarks
+DEFAULT_BUDGET = 5.0  # [s] the planner node's default max_planning_time
+TIGHT_BUDGET = 0.05  # [s] for the overrun measurement
 
 
 @dataclass
@@ -196,11 +220,218 @@ def run_suite(name: str, cases: list[Case], baseline_every: int) -> dict[str, Ta
     return tallies
 
 
+# --- real maps (issue 11) --------------------------------------------------------------------
+
+@dataclass
+class RealMap:
+    name: str
+    grid: PlanningGrid
+    ready: dict[str, float]  # [s] per part of the map's preparation
+    pairs: list[tuple[tuple[float, float], tuple[float, float]]]  # map-frame start, goal [m]
+
+
+def far_pairs(grid: PlanningGrid, count: int, seed: int) -> list:
+    """``count`` seeded start/goal positions (cell centres) in the largest region, at least half
+    the map's diagonal apart."""
+    rng = np.random.default_rng(seed)
+    labels = grid.components
+    largest = np.bincount(labels[labels >= 0]).argmax()
+    free = np.argwhere(labels == largest)
+    least = 0.5 * math.hypot(grid.width, grid.height)
+    pairs = []
+    while len(pairs) < count:
+        (ay, ax), (by, bx) = free[rng.integers(0, len(free), 2)]
+        if math.hypot(ax - bx, ay - by) >= least:
+            pairs.append((grid.cell_to_world((int(ax), int(ay))),
+                          grid.cell_to_world((int(bx), int(by)))))
+    return pairs
+
+
+def load_real_map(name: str, pairs: int) -> RealMap:
+    began = time.perf_counter()
+    if name == 'floor':
+        occupancy = office_floor(seed=1)
+    else:
+        occupancy = load_map_yaml(MAPS / f'{name}.yaml', 16_000_000)
+    loaded = time.perf_counter()
+    grid = PlanningGrid(occupancy, REAL_ROBOT_RADIUS)
+    ready = {'load': loaded - began, 'inflation': time.perf_counter() - loaded}
+    ready.update(prepare(grid))
+    return RealMap(name, grid, ready, far_pairs(grid, pairs, seed=11))
+
+
+@dataclass
+class RealTally:
+    times: list[float] = field(default_factory=list)  # [s] whole request
+    raw: list[float] = field(default_factory=list)  # [m]
+    driven: list[float] = field(default_factory=list)  # [m]
+    failures: list[str] = field(default_factory=list)
+
+
+def run_real_map(real: RealMap) -> dict[str, RealTally]:
+    tallies = {'astar': RealTally(), 'aco': RealTally()}
+    for k, (start, goal) in enumerate(real.pairs):
+        for planner, tally in tallies.items():
+            began = time.perf_counter()
+            try:
+                plan = plan_path(real.grid, start, goal, planner=planner, seed=k,
+                                 budget=Budget(DEFAULT_BUDGET))
+            except PlannerError as error:
+                tally.failures.append(f'{type(error).__name__}: {error}')
+                tally.raw.append(math.nan)
+                tally.driven.append(math.nan)
+                tally.times.append(time.perf_counter() - began)
+                continue
+            tally.times.append(time.perf_counter() - began)
+            tally.raw.append(plan.raw_length)
+            tally.driven.append(plan.length)
+    return tallies
+
+
+def overruns(real: RealMap, tallies: dict[str, RealTally]) -> tuple[float, float]:
+    """[s] the largest overrun of a 50 ms budget, and of a stop callable that says stop after
+    50 ms, over the three hardest pairs (by A* time), both planners."""
+    hardest = np.argsort(tallies['astar'].times)[-3:]
+    worst_budget = worst_stop = -math.inf
+    for k in hardest:
+        start, goal = real.pairs[k]
+        for planner in ('astar', 'aco'):
+            for kind in ('budget', 'stop'):
+                began = time.perf_counter()
+                budget = Budget(TIGHT_BUDGET) if kind == 'budget' else Budget(
+                    should_stop=lambda began=began: time.perf_counter() - began > TIGHT_BUDGET)
+                try:
+                    plan_path(real.grid, start, goal, planner=planner, seed=int(k),
+                              budget=budget)
+                except PlannerTimedOut:
+                    pass
+                over = time.perf_counter() - began - TIGHT_BUDGET
+                if kind == 'budget':
+                    worst_budget = max(worst_budget, over)
+                else:
+                    worst_stop = max(worst_stop, over)
+    return worst_budget, worst_stop
+
+
+def request_map_overrun(real: RealMap) -> float:
+    """[s] overrun of a 50 ms budget when the map arrives with the request: inflation and
+    preparation under the budget (as the node builds a request's map)."""
+    began = time.perf_counter()
+    budget = Budget(TIGHT_BUDGET)
+    try:
+        grid = PlanningGrid(real.grid.occupancy, REAL_ROBOT_RADIUS, budget=budget)
+        prepare(grid, budget=budget)
+    except PlannerTimedOut:
+        pass
+    return time.perf_counter() - began - TIGHT_BUDGET
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def real_maps_suite(names: list[str], pairs: int) -> dict[str, dict]:
+    print(f'\nreal maps: robot_radius {REAL_ROBOT_RADIUS} m, default parameters, {pairs} seeded '
+          f'far pairs each, whole requests under a {DEFAULT_BUDGET:g} s budget', flush=True)
+    results = {}
+    for name in names:
+        real = load_real_map(name, pairs)
+        tallies = run_real_map(real)
+        astar_tally, aco_tally = tallies['astar'], tallies['aco']
+        raw = np.array(aco_tally.raw) / np.array(astar_tally.raw)
+        driven = np.array(aco_tally.driven) / np.array(astar_tally.driven)
+        budget_over, stop_over = overruns(real, tallies)
+        request_over = request_map_overrun(real)
+        grid = real.grid
+        ready = ', '.join(f'{part} {seconds:.3f} s' for part, seconds in real.ready.items())
+        print(f'  {name}: {grid.width} x {grid.height} = {grid.cells / 1e6:.2f}M cells at '
+              f'{grid.resolution} m; map ready in {sum(real.ready.values()):.2f} s ({ready})',
+              flush=True)
+        for planner, tally in tallies.items():
+            times = np.array(tally.times)
+            failed = f', {len(tally.failures)} failed: {tally.failures[:2]}' if tally.failures \
+                else ''
+            print(f'    {planner:<6} median {np.median(times) * 1e3:8.1f} ms  max '
+                  f'{times.max() * 1e3:8.1f} ms{failed}', flush=True)
+        print(f'    aco raw / optimum: mean {np.nanmean(raw):.5f} worst {np.nanmax(raw):.4f};  '
+              f'aco driven / A* driven: mean {np.nanmean(driven):.5f} worst '
+              f'{np.nanmax(driven):.4f}', flush=True)
+        print(f'    overrun of a {TIGHT_BUDGET * 1e3:.0f} ms budget: {budget_over * 1e3:.1f} ms '
+              f'(stop callable {stop_over * 1e3:.1f} ms, request map {request_over * 1e3:.1f} ms); '
+              f'bench peak RSS {peak_rss_mb():.0f} MB', flush=True)
+        results[name] = dict(tallies=tallies, raw=raw, driven=driven,
+                             overrun=max(budget_over, stop_over, request_over))
+    return results
+
+
+def node_memory(requests: int = 4) -> dict[str, float]:
+    """Peak RSS [MB] of a planner process on the 16M floor: ready, then after ``requests``
+    concurrent aco requests, then after as many concurrent astar ones."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from ros_domain import lease_domain
+
+    from wmr_msgs.srv import PlanPath
+    from wmr_sim.graph import NodeGraph
+
+    def vm_hwm(pid: int) -> float:
+        for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if line.startswith('VmHWM:'):
+                return int(line.split()[1]) / 1024.0
+        return math.nan
+
+    floor = office_floor(seed=1)
+    grid = PlanningGrid(floor, REAL_ROBOT_RADIUS)
+    pairs = far_pairs(grid, 2 * requests, seed=5)
+    del grid
+    domain, lock = lease_domain()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('planner_bench', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    peaks = {}
+    with tempfile.TemporaryDirectory(prefix='wmr-planner-bench-') as scratch:
+        yaml_path = write_map_yaml(floor, Path(scratch) / 'floor.yaml')
+        with NodeGraph(Path(scratch) / 'logs', domain_id=domain) as graph:
+            process = graph.start('wmr_planner', 'planner', parameters={
+                'use_sim_time': False, 'map_yaml': str(yaml_path),
+                'robot_radius': REAL_ROBOT_RADIUS})
+            clients = [node.create_client(PlanPath, 'plan_path') for _ in range(requests)]
+            for client in clients:
+                if not client.wait_for_service(timeout_sec=300.0):
+                    raise RuntimeError('the planner did not come up')
+            peaks['ready'] = vm_hwm(process.pid)
+            for batch, planner in enumerate(('aco', 'astar')):
+                futures = []
+                for k, client in enumerate(clients):
+                    start, goal = pairs[batch * requests + k]
+                    request = PlanPath.Request(use_start=True, planner_id=planner, seed=k)
+                    request.start.header.frame_id = request.goal.header.frame_id = 'map'
+                    request.start.pose.position.x, request.start.pose.position.y = start
+                    request.goal.pose.position.x, request.goal.pose.position.y = goal
+                    futures.append(client.call_async(request))
+                deadline = time.monotonic() + 300.0
+                while not all(f.done() for f in futures) and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                codes = [f.result().error_code if f.done() else None for f in futures]
+                peaks[f'{requests} x {planner}'] = vm_hwm(process.pid)
+                peaks[f'{planner} codes'] = codes
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    spinner.join(timeout=2.0)
+    lock.close()
+    return peaks
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--quick', action='store_true',
                         help='fewer cases (2 map seeds, 3 circle maps, every 8th Moving AI '
-                             'scenario), a smoke run')
+                             'scenario, 3 pairs on depot and warehouse, no 16M floor), a smoke '
+                             'run')
     args = parser.parse_args(argv)
     warm_up()  # load the compiled kernels once so no suite pays for it
     began = time.perf_counter()
@@ -218,6 +449,10 @@ def main(argv: list[str] | None = None) -> int:
                             baseline_every=4)
         moving = run_suite('Moving AI random-32-32-20 (409 scenarios)', movingai_cases(),
                            baseline_every=8)
+
+    real = real_maps_suite(['depot', 'warehouse'] if args.quick else
+                           ['depot', 'warehouse', 'floor'], 3 if args.quick else 10)
+    memory = {} if args.quick else node_memory()
 
     def figures(tallies, key):
         tally = tallies[key]
@@ -254,6 +489,40 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  aco_thesis mean ratio: {beside('aco_thesis')}")
     print('  PythonRobotics-style Ant System mean ratio (median time): '
           f"{beside('Ant System (baseline)', with_time=True)}")
+    for name, result in real.items():
+        times = {p: np.array(tally.times) for p, tally in result['tallies'].items()}
+        print(f'  {name}: aco median {np.median(times["aco"]) * 1e3:.0f} ms (max '
+              f'{times["aco"].max() * 1e3:.0f} ms), raw {np.nanmean(result["raw"]):.4f} / '
+              f'{np.nanmax(result["raw"]):.4f}, driven {np.nanmean(result["driven"]):.4f}; '
+              f'astar median {np.median(times["astar"]) * 1e3:.0f} ms (max '
+              f'{times["astar"].max() * 1e3:.0f} ms); overrun {result["overrun"] * 1e3:.1f} ms')
+    if memory:
+        print('  planner process on the 16M floor, peak RSS: ' + ', '.join(
+            f'{key} {value:.0f} MB' for key, value in memory.items() if 'codes' not in key) +
+            f"; codes aco {memory['aco codes']}, astar {memory['astar codes']}")
+
+    def real_checks(name: str, median: float, worst: float) -> list[tuple[str, bool]]:
+        result = real[name]
+        aco_times = np.array(result['tallies']['aco'].times)
+        failures = result['tallies']['aco'].failures + result['tallies']['astar'].failures
+        return [
+            (f'{name} aco median <= {median * 1e3:.0f} ms', np.median(aco_times) <= median),
+            (f'{name} aco worst <= {worst:g} s', aco_times.max() <= worst),
+            (f'{name} raw mean <= 1.01', np.nanmean(result['raw']) <= 1.01),
+            (f'{name} raw worst <= 1.03', np.nanmax(result['raw']) <= 1.03),
+            (f'{name} driven <= A* driven (mean)', np.nanmean(result['driven']) <= 1.0 + 1e-9),
+            (f'{name} every pair planned', not failures),
+        ]
+
+    checks += real_checks('warehouse', 0.25, 1.0)
+    astar_times = np.array(real['warehouse']['tallies']['astar'].times)
+    checks.append(('warehouse astar median <= 150 ms', np.median(astar_times) <= 0.15))
+    if 'floor' in real:
+        checks += real_checks('floor', 1.0, 2.0)
+    checks.append(('overrun <= 50 ms', max(r['overrun'] for r in real.values()) <= 0.05))
+    if memory:
+        checks.append(('4 concurrent on 16M < 2 GB', max(
+            value for key, value in memory.items() if 'codes' not in key) < 2048))
     print('  targets: ' + ', '.join(f'{name} {"PASS" if ok else "FAIL"}' for name, ok in checks))
     print(f'  (benchmark wall time {time.perf_counter() - began:.0f} s)')
     return 0

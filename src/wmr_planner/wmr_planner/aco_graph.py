@@ -38,7 +38,13 @@ from wmr_planner.abstraction import (
     insert_endpoints,
     refine,
 )
-from wmr_planner.colony import remove_loops_sorted, roulette, seed_state, shorten
+from wmr_planner.colony import (
+    remove_loops_sorted,
+    roulette,
+    seed_state,
+    shorten_emit,
+    shorten_rows,
+)
 from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import SQRT2, PlanningGrid, octile_distance, path_length
 from wmr_planner.pheromone import Trail
@@ -492,22 +498,25 @@ def _local_search(grid: PlanningGrid, cells: np.ndarray, budget: Budget,
                   window: int) -> np.ndarray:
     """The grid colony's tour local search on the refined path (octile segments between its
     cells, by dynamic programming, spanning at most ``window`` cells of the path; until it
-    stops improving, at most 4 passes). A pass the budget interrupts leaves the path as it
-    was."""
+    stops improving, at most 4 passes), in slices that poll the budget. A pass the budget
+    interrupts leaves the path as it was."""
     tour = np.ascontiguousarray(cells, dtype=np.int64)
     n = tour.size
     m = remove_loops_sorted(tour, n)
-    scratch = (np.empty(n + 1), np.empty(n + 1, dtype=np.int64), np.empty(n + 1, dtype=np.int64),
-               np.empty(2 * n + 2, dtype=np.int64), np.empty(0, dtype=np.int64))
+    best, prev, form = np.empty(n + 1), np.empty(n + 1, dtype=np.int64), \
+        np.empty(n + 1, dtype=np.int64)
+    out, where = np.empty(2 * n + 2, dtype=np.int64), np.empty(0, dtype=np.int64)
     work = np.full(1, CLOCK_EVERY, dtype=np.int64)
     for _pass in range(4):
         before = m
         length_before = path_length(grid.flat_to_cells(tour[:m]))
-        shortened = shorten(tour, m, grid.free_mask, grid.width, grid.height, *scratch, work,
-                            budget.deadline, window)
-        if shortened < 0:
-            break
-        m = shortened
+        row = 1
+        while row < m:
+            if budget.exhausted():
+                return tour[:m].copy()
+            row, _sliced = shorten_rows(tour, m, grid.free_mask, grid.width, grid.height, best,
+                                        prev, form, work, budget.slice_end(), window, row)
+        m = shorten_emit(tour, m, grid.width, best, prev, form, out, where)
         if m == before and path_length(grid.flat_to_cells(tour[:m])) >= length_before - _EPS:
             break
     return tour[:m].copy()

@@ -34,6 +34,8 @@ __all__ = [
     'segment_emit',
     'segment_is_free',
     'shorten',
+    'shorten_emit',
+    'shorten_rows',
     'tour_length',
     'uniform',
     'update_pheromone',
@@ -228,17 +230,16 @@ def remove_loops_sorted(tour, n) -> int:
 
 
 @njit(cache=True, nogil=True)
-def shorten(tour, n, free, width, height, best, prev, form, out, where, work, deadline,
-            window=0) -> int:
-    """Shortest path through tour[:n] using octile segments between its cells; in place.
-
-    With ``window`` > 0 a segment spans at most that many tour cells (O(n window) instead of
-    O(n^2) pairs, for long paths whose detours are local). ``where`` is scratch with one slot
-    per map cell for the loop removal, or empty (then loops are removed by sorting).
-    Returns the new cell count, or -1 (tour untouched) when the clock passes ``deadline``."""
-    best[0] = 0.0
-    prev[0] = -1
-    for j in range(1, n):
+def shorten_rows(tour, n, free, width, height, best, prev, form, work, slice_end, window,
+                 j_from):
+    """The dynamic programme of :func:`shorten` for tour cells from ``j_from`` on (1: start),
+    until the clock passes ``slice_end``. Returns (the next cell to do, whether the clock
+    passed): a caller may resume from there; the programme is done at n."""
+    if j_from <= 1:
+        best[0] = 0.0
+        prev[0] = -1
+        j_from = 1
+    for j in range(j_from, n):
         best[j] = best[j - 1] + octile_flat(tour[j - 1], tour[j], width)
         prev[j] = j - 1
         form[j] = -1
@@ -254,8 +255,15 @@ def shorten(tour, n, free, width, height, best, prev, form, out, where, work, de
                     prev[j] = i
                     form[j] = f
                     break
-        if spend(work, units, deadline):
-            return -1
+        if spend(work, units, slice_end):
+            return j + 1, True
+    return n, False
+
+
+@njit(cache=True, nogil=True)
+def shorten_emit(tour, n, width, best, prev, form, out, where) -> int:
+    """The shortened tour of a finished :func:`shorten_rows`, written over ``tour`` (loops
+    removed); returns its cell count."""
     # walk back to collect the chosen breakpoints, then emit forwards
     count = 0
     j = n - 1
@@ -276,6 +284,22 @@ def shorten(tour, n, free, width, height, best, prev, form, out, where, work, de
     for k in range(m):
         tour[k] = out[k]
     return m
+
+
+@njit(cache=True, nogil=True)
+def shorten(tour, n, free, width, height, best, prev, form, out, where, work, deadline,
+            window=0) -> int:
+    """Shortest path through tour[:n] using octile segments between its cells; in place.
+
+    With ``window`` > 0 a segment spans at most that many tour cells (O(n window) instead of
+    O(n^2) pairs, for long paths whose detours are local). ``where`` is scratch with one slot
+    per map cell for the loop removal, or empty (then loops are removed by sorting).
+    Returns the new cell count, or -1 (tour untouched) when the clock passes ``deadline``."""
+    _next, out_of_time = shorten_rows(tour, n, free, width, height, best, prev, form, work,
+                                      deadline, window, 1)
+    if out_of_time:
+        return -1
+    return shorten_emit(tour, n, width, best, prev, form, out, where)
 
 
 @njit(cache=True, nogil=True)
