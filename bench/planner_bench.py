@@ -290,9 +290,9 @@ def run_real_map(real: RealMap) -> dict[str, RealTally]:
 
 def overruns(real: RealMap, tallies: dict[str, RealTally]) -> tuple[float, float]:
     """[s] the largest overrun of a 50 ms budget, and of a stop callable that says stop after
-    50 ms, over the three hardest pairs (by A* time), both planners."""
+    50 ms, over the three hardest pairs (by A* time), both planners (0: all within it)."""
     hardest = np.argsort(tallies['astar'].times)[-3:]
-    worst_budget = worst_stop = -math.inf
+    worst_budget = worst_stop = 0.0
     for k in hardest:
         start, goal = real.pairs[k]
         for planner in ('astar', 'aco'):
@@ -315,7 +315,7 @@ def overruns(real: RealMap, tallies: dict[str, RealTally]) -> tuple[float, float
 
 def request_map_overrun(real: RealMap) -> float:
     """[s] overrun of a 50 ms budget when the map arrives with the request: inflation and
-    preparation under the budget (as the node builds a request's map)."""
+    preparation under the budget (as the node builds a request's map; 0: within it)."""
     began = time.perf_counter()
     budget = Budget(TIGHT_BUDGET)
     try:
@@ -323,7 +323,7 @@ def request_map_overrun(real: RealMap) -> float:
         prepare(grid, budget=budget)
     except PlannerTimedOut:
         pass
-    return time.perf_counter() - began - TIGHT_BUDGET
+    return max(time.perf_counter() - began - TIGHT_BUDGET, 0.0)
 
 
 def peak_rss_mb() -> float:

@@ -5,10 +5,12 @@ only when both orthogonal neighbours are free (no corner cutting), as in :mod:`g
 f are broken towards the goal (smaller h), then by the smaller cell index, which does not
 change the optimal length.
 
-The search is a numba kernel over arrays (cost so far, parent, closed flag per cell; a binary
-heap of (f, h, cell) for the open list, with lazy deletion): 13 bytes per map cell and 32 per
-open entry, allocated per request. It runs in slices (:data:`~wmr_planner.result.SLICE`) so
-the budget's stop callable is polled, and stops at the deadline.
+The search is a numba kernel over arrays (cost so far, parent, state per cell; a binary heap
+of (f, h, cell) for the open list, with lazy deletion): 13 bytes per map cell and 32 per open
+entry, allocated per request but only the state zeroed, so the memory a request touches (and
+its set-up time) grows with the cells it reaches, not with the map. It runs in slices
+(:data:`~wmr_planner.result.SLICE`) so the budget's stop callable is polled, and stops at the
+deadline.
 
     python -m wmr_planner.astar   # plans on the default thesis scenario and prints the path
 """
@@ -32,6 +34,8 @@ NAME = 'astar'
 
 # kernel states
 _SEARCHING, _FOUND, _EXHAUSTED, _LIMIT = 0, 1, 2, 3
+# cell states
+_OPEN, _CLOSED = 1, 2
 
 
 @dataclass(frozen=True)
@@ -42,17 +46,18 @@ class AstarParams:
 
 
 @njit(cache=True, nogil=True)
-def _search(free, width, height, goal, g_cost, parent, closed, heap, size, expansions, limit,
+def _search(free, width, height, goal, g_cost, parent, state, heap, size, expansions, limit,
             slice_end, work):
     """Expand until the goal is popped, the open list empties, ``limit`` expansions (-1: no
-    limit) are used, or the slice ends. Returns (state, heap, size, expansions)."""
+    limit) are used, or the slice ends. ``state`` per cell: 0 unseen (``g_cost`` and
+    ``parent`` undefined), _OPEN, _CLOSED. Returns (state, heap, size, expansions)."""
     gx, gy = goal % width, goal // width
     while size > 0:
         index = heap_pop(heap, size)
         size -= 1
-        if closed[index]:
+        if state[index] == _CLOSED:
             continue
-        closed[index] = 1
+        state[index] = _CLOSED
         if index == goal:
             return _FOUND, heap, size, expansions
         expansions += 1
@@ -65,12 +70,14 @@ def _search(free, width, height, goal, g_cost, parent, closed, heap, size, expan
                 continue
             nx, ny = ix + DX[k], iy + DY[k]
             neighbour = ny * width + nx
-            if closed[neighbour]:
+            seen = state[neighbour]
+            if seen == _CLOSED:
                 continue
             tentative = g + COST[k]
-            if tentative < g_cost[neighbour]:
+            if seen == 0 or tentative < g_cost[neighbour]:
                 g_cost[neighbour] = tentative
                 parent[neighbour] = index
+                state[neighbour] = _OPEN
                 h = octile_to(nx, ny, gx, gy)
                 heap, size = heap_push(heap, size, tentative + h, h, neighbour)
         if spend(work, 8, slice_end):
@@ -79,18 +86,19 @@ def _search(free, width, height, goal, g_cost, parent, closed, heap, size, expan
 
 
 @njit(cache=True, nogil=True)
-def _trace(parent, goal, width):
-    """Cells (n, 2) as (ix, iy) from the start to ``goal`` along ``parent`` (-1 at the start)."""
+def _trace(parent, start, goal, width):
+    """Cells (n, 2) as (ix, iy) from ``start`` to ``goal`` along ``parent``."""
     n = 1
     index = goal
-    while parent[index] >= 0:
+    while index != start:
         index = parent[index]
         n += 1
     cells = np.empty((n, 2), dtype=np.int64)
     index = goal
     for k in range(n - 1, -1, -1):
         cells[k, 0], cells[k, 1] = index % width, index // width
-        index = parent[index]
+        if k > 0:
+            index = parent[index]
     return cells
 
 
@@ -106,10 +114,13 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
     budget = budget or Budget()
     width, height = grid.width, grid.height
     start_index, goal_index = start[1] * width + start[0], goal[1] * width + goal[0]
-    g_cost = np.full(width * height, np.inf)
-    parent = np.full(width * height, -1, dtype=np.int32)
-    closed = np.zeros(width * height, dtype=np.uint8)
+    # only ``state`` is initialised (zeros: the operating system hands out zeroed pages as they
+    # are first touched), so a request costs the cells it reaches, not the map's size
+    g_cost = np.empty(width * height)
+    parent = np.empty(width * height, dtype=np.int32)
+    cell_state = np.zeros(width * height, dtype=np.uint8)
     g_cost[start_index] = 0.0
+    cell_state[start_index] = _OPEN
     heap, size = heap_push(np.empty(HEAP_ENTRY * 1024), 0, octile_distance(start, goal),
                        octile_distance(start, goal), start_index)
     expansions = 0
@@ -122,7 +133,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
             raise PlannerTimedOut(f'A* {_REASON[reason]} after {expansions} expansions '
                                   f'({budget.elapsed():.3f} s) before reaching the goal')
         state, heap, size, expansions = _search(
-            grid.free_mask, width, height, goal_index, g_cost, parent, closed, heap, size,
+            grid.free_mask, width, height, goal_index, g_cost, parent, cell_state, heap, size,
             expansions, limit, budget.slice_end(), work)
     if state == _LIMIT:
         raise NoValidPath(f'A* used its max_iterations={limit} expansions without '
@@ -130,7 +141,7 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
     if state == _EXHAUSTED:
         raise NoValidPath(f'A* exhausted the reachable cells ({expansions} expansions): '
                           'the goal is not reachable from the start')
-    cells = _trace(parent, goal_index, width)
+    cells = _trace(parent, start_index, goal_index, width)
     return PlanResult(NAME, cells, g_cost[goal_index] * grid.resolution, expansions,
                       budget.elapsed(), 'goal')
 
