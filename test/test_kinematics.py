@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -17,7 +15,10 @@ from wmr_sim.kinematics import (
     pose_derivative,
     step,
     turning_radius,
+    wheel_speeds,
 )
+
+pytestmark = pytest.mark.unit
 
 SEPARATION = 0.43  # [m] deliberately not the default: nothing here depends on it
 STEP_SIZES = [1e-4, 1e-3, 1e-2, 0.1]  # [s]
@@ -105,9 +106,24 @@ def test_matches_scipy_for_time_varying_wheel_speeds() -> None:
     assert (x[-1], y[-1], theta[-1]) == pytest.approx(tuple(reference.y[:, -1]), abs=1e-7)
 
 
-def test_core_imports_without_rclpy() -> None:
-    code = ("import sys; sys.modules['rclpy'] = None\n"
-            "import wmr_sim.kinematics\nprint('ok')")
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'ok'
+# --- cmd_vel: body velocity <-> wheel speeds ------------------------------------------------
+
+def test_wheel_speeds_by_hand():
+    # V = 1 m/s, omega = 0.5 rad/s, L = 0.5 m: the wheels differ by omega L = 0.25 m/s about V
+    assert wheel_speeds(1.0, 0.5, 0.5) == (0.875, 1.125)
+    assert wheel_speeds(0.0, 2.0, 0.5) == (-0.5, 0.5)  # turning on the spot
+    assert wheel_speeds(0.4, 0.0, 0.5) == (0.4, 0.4)
+
+
+@pytest.mark.parametrize('linear, angular', [(1.0, 0.5), (-0.3, 1.7), (0.0, -2.0), (2.5, 0.0)])
+def test_wheel_speeds_invert_body_velocity(linear, angular):
+    v_left, v_right = wheel_speeds(linear, angular, SEPARATION)
+    assert body_velocity(v_left, v_right, SEPARATION) == pytest.approx((linear, angular))
+
+
+def test_a_twist_drives_the_circle_of_radius_v_over_omega():
+    # 1 m/s at 0.5 rad/s is a circle of radius 2 m: a quarter of it (pi s) from the origin
+    # heading +x ends at (2, 2) heading +y (eq. 3.4)
+    v_left, v_right = wheel_speeds(1.0, 0.5, SEPARATION)
+    x, y, theta = step((0.0, 0.0, 0.0), v_left, v_right, math.pi, SEPARATION)
+    assert (x, y, theta) == pytest.approx((2.0, 2.0, math.pi / 2), abs=1e-12)

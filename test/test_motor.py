@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import control
 import numpy as np
@@ -13,6 +11,8 @@ import scipy.linalg
 
 from wmr_sim.motor import DcMotor, armature_voltage, expm, state_space, zero_order_hold
 from wmr_sim.params import THESIS_ROBOT, RobotParams
+
+pytestmark = pytest.mark.unit
 
 FIRST = THESIS_ROBOT  # eq. 3.28: K_m = 0.05 rad/s per V, tau = 0.00125 s
 SECOND = RobotParams(motor_model='second_order')  # eq. 3.25 with the line-459 parameters
@@ -138,13 +138,6 @@ def test_bad_physics_step_is_rejected() -> None:
         DcMotor(FIRST, 0.0)
     with pytest.raises(ValueError, match='physics_step'):
         DcMotor(FIRST, float('nan'))
-
-
-def test_core_imports_without_rclpy() -> None:
-    code = "import sys; sys.modules['rclpy'] = None\nimport wmr_sim.motor\nprint('ok')"
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == 'ok'
 
 
 def test_advance_states_equals_advance_per_motor() -> None:

@@ -50,6 +50,37 @@ COVERED = {
         'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
     'python scripts/report.py runs/demo/bag --out runs/demo/report':
         'test_record_readme.py::test_record_replay_and_report_commands_run_as_written',
+    # no rosdep here: every key it would resolve is checked against ros/rosdistro instead
+    'rosdep install --from-paths src --ignore-src -y':
+        'test_rosdep_keys.py::test_every_declared_key_is_in_the_verified_record',
+    'python scripts/check_rosdep_keys.py rosdistro':
+        'test_rosdep_keys.py::test_readme_check_command_as_written',
+    # tuning and robustness (README "Tuning and robustness"; test_tune_readme.py,
+    # test_dask_cluster.py)
+    'python scripts/tune.py --laws f3mpi,pid --trials 10 --population 5 --seed 1 '
+    '--json tuned.json': 'test_tune_readme.py::test_small_commands_run_as_written',
+    'python scripts/sweep.py --laws f3mpi,pid --samples 3 --seed 1 --tuned tuned.json '
+    '--json sweep.json': 'test_tune_readme.py::test_small_commands_run_as_written',
+    'dask scheduler --host 127.0.0.1 --port 8786':
+        'test_dask_cluster.py::test_sweep_on_the_cluster_is_identical_to_the_local_run',
+    'dask worker tcp://127.0.0.1:8786 --nthreads 1':
+        'test_dask_cluster.py::test_sweep_on_the_cluster_is_identical_to_the_local_run',
+    'python scripts/sweep.py --laws f3mpi,pid --samples 3 --seed 1 '
+    '--scheduler tcp://127.0.0.1:8786 --json sweep.json':
+        'test_dask_cluster.py::test_sweep_on_the_cluster_is_identical_to_the_local_run',
+    # the full budget takes most of an hour: its committed output is checked instead
+    'python scripts/tune.py --laws all --trials 300 --population 10 --seed 0 '
+    '--json data/tuning/tuned.json':
+        'test_tune_readme.py::test_committed_tuning_is_what_the_full_command_asks',
+    'python scripts/sweep.py --laws all --samples 50 --seed 0 --tuned data/tuning/tuned.json '
+    '--json data/tuning/sweep.json':
+        'test_tune_readme.py::test_committed_sweep_is_what_the_full_command_asks',
+    'python scripts/plot_tuning.py --tuned data/tuning/tuned.json '
+    '--sweep data/tuning/sweep.json --out docs/images':
+        'test_tune_readme.py::test_plot_command_writes_both_figures',
+    'python scripts/tune.py --fit-thesis --trials 2400 --population 16 --seed 0 '
+    '--json data/tuning/thesis_fit.json':
+        'test_tune_readme.py::test_thesis_fit_file_is_what_its_command_asks',
 }
 
 
@@ -58,6 +89,7 @@ def readme_commands() -> list[str]:
             for line in block.splitlines() if line.strip() and not line.startswith('#')]
 
 
+@pytest.mark.unit
 def test_every_readme_command_is_run_somewhere() -> None:
     commands = readme_commands()
     assert set(commands) == set(COVERED), (
@@ -73,6 +105,7 @@ def test_every_readme_command_is_run_somewhere() -> None:
     assert re.search(r'^make test\b', ci, flags=re.MULTILINE)
 
 
+@pytest.mark.unit
 def test_readme_benchmark_commands_are_what_make_bench_runs() -> None:
     """`python bench/<x>_bench.py` in the README: make bench (run by CI) runs each of them."""
     named = set(re.findall(r'`python (bench/\w+_bench\.py)`', README))
@@ -84,6 +117,7 @@ def test_readme_benchmark_commands_are_what_make_bench_runs() -> None:
                      flags=re.MULTILINE)
 
 
+@pytest.mark.graph
 def test_planner_by_hand_serves_plan_path(graph, ros_probe) -> None:
     from wmr_msgs.srv import PlanPath
 
@@ -98,6 +132,7 @@ def test_planner_by_hand_serves_plan_path(graph, ros_probe) -> None:
     assert response.raw_length >= response.length >= 19 * 2 ** 0.5
 
 
+@pytest.mark.slow
 def test_planner_reproduction_command_as_written(tmp_path) -> None:
     command = next(c for c in readme_commands() if 'reproduce_thesis.py planner' in c)
     args = shlex.split(command)
@@ -121,6 +156,7 @@ def mission_help() -> str:
                           capture_output=True, text=True, timeout=60, check=True).stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('option', sorted(set(_mission_options_table())))
 def test_mission_options_in_the_readme_exist(option: str, mission_help: str) -> None:
     assert re.search(rf'(^|\s){re.escape(option)}\b', mission_help), option

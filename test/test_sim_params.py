@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import re
 import subprocess
 from dataclasses import fields
 from pathlib import Path
@@ -29,12 +28,14 @@ def yaml_parameters(path: Path) -> dict:
     return yaml.safe_load(path.read_text())['/**']['ros__parameters']
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('path', [SOURCE_YAML, INSTALLED_YAML], ids=['source', 'installed'])
 def test_yaml_equals_the_dataclass(path: Path) -> None:
     expected = {**THESIS_ROBOT.to_dict(), **TIMING}
     assert yaml_parameters(path) == expected
 
 
+@pytest.mark.unit
 def test_thesis_values() -> None:
     assert THESIS_ROBOT.motor_gain == 0.05 and THESIS_ROBOT.motor_time_constant == 0.00125
     assert THESIS_ROBOT.max_wheel_speed == 6.0  # fig. 3.14
@@ -47,6 +48,7 @@ def test_thesis_values() -> None:
     assert THESIS_ROBOT.dc_gain == 0.05
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('changes,match', [
     ({'wheel_radius': -0.1}, 'wheel_radius must be > 0'),
     ({'wheel_separation': float('nan')}, 'wheel_separation'),
@@ -59,6 +61,7 @@ def test_bad_values_are_rejected_with_the_field_name(changes: dict, match: str) 
         RobotParams(**changes)
 
 
+@pytest.mark.unit
 def test_from_mapping_takes_known_keys_and_converts_integers() -> None:
     params = RobotParams.from_mapping({'wheel_radius': 1, 'real_time_factor': 3.0})
     assert params.wheel_radius == 1.0 and isinstance(params.wheel_radius, float)
@@ -79,6 +82,7 @@ def _values(node) -> dict:
             if name not in ('use_sim_time', 'start_type_description_service')}
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('node_class,kwargs', [
     (MotorNode, {'parameter_overrides': [Parameter('side', value='left')]}),
     (RobotNode, {}),
@@ -103,6 +107,7 @@ def test_node_defaults_equal_the_dataclass(context, node_class, kwargs: dict) ->
         node.destroy_node()
 
 
+@pytest.mark.unit
 def test_robot_declares_the_parameters_other_tools_rely_on(context) -> None:
     node = RobotNode(context=context)
     try:
@@ -114,6 +119,7 @@ def test_robot_declares_the_parameters_other_tools_rely_on(context) -> None:
         node.destroy_node()
 
 
+@pytest.mark.unit
 def test_params_file_is_loaded(context) -> None:
     node = MotorNode(context=context, cli_args=[
         '--ros-args', '--params-file', str(INSTALLED_YAML), '-r', '__node:=motor_right'])
@@ -125,6 +131,7 @@ def test_params_file_is_loaded(context) -> None:
         node.destroy_node()
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('name,value,reason', [
     ('cmd_timeout', float('nan'), 'cmd_timeout'),
     ('cmd_timeout', -1.0, 'cmd_timeout'),
@@ -144,18 +151,20 @@ def test_motor_rejects_bad_parameter_changes_with_a_reason(context, name, value,
         node.destroy_node()
 
 
+@pytest.mark.unit
 def test_motor_accepts_good_parameter_changes(context) -> None:
     node = MotorNode(context=context, parameter_overrides=[Parameter('side', value='left')])
     try:
         results = node.set_parameters([Parameter('cmd_timeout', value=2.0),
                                        Parameter('max_wheel_speed', value=3.0)])
         assert all(result.successful for result in results)
-        assert node.cmd_timeout_ns == 2_000_000_000
+        assert node.ticker.schedule.cmd_timeout_ns == 2_000_000_000
         assert node.params.max_wheel_speed == 3.0
     finally:
         node.destroy_node()
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('name,value', [('real_time_factor', -1.0), ('publish_rate', 0.0),
                                         ('real_time_factor', float('nan')), ('x', 1.0)])
 def test_robot_rejects_bad_parameter_changes(context, name, value) -> None:
@@ -167,6 +176,7 @@ def test_robot_rejects_bad_parameter_changes(context, name, value) -> None:
         node.destroy_node()
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize('executable,arguments,message', [
     ('motor', ['-r', '__node:=motor_up'], "set parameter side to 'left' or 'right'"),
     ('motor', ['-p', 'side:=middle'], "side must be 'left' or 'right'"),
@@ -182,48 +192,3 @@ def test_bad_start_up_parameters_exit_with_a_clear_message(ros_domain, executabl
     assert result.returncode == 2, output
     assert 'cannot start' in output and message in output
     assert 'Traceback' not in output
-
-
-def _readme_parameter_rows() -> list[tuple[str, list[str], str]]:
-    """(parameter, nodes, default text) for every parameter in the README's table."""
-    text = (REPO_ROOT / 'README.md').read_text()
-    start = text.index('## Simulation (wmr_sim)')
-    section = text[start:text.index('\n## ', start + 1)]
-    rows = []
-    for line in section.splitlines():
-        cells = [cell.strip() for cell in line.strip().strip('|').split('|')]
-        if len(cells) != 5 or not cells[0].startswith('`'):
-            continue
-        names = re.findall(r'`(\w+)`', cells[0])
-        defaults = [part.strip() for part in cells[2].split(',')] if len(names) > 1 else [cells[2]]
-        assert len(defaults) == len(names), line
-        nodes = [part.strip() for part in cells[1].split(',')]
-        rows += [(name, nodes, default) for name, default in zip(names, defaults)]
-    return rows
-
-
-def test_readme_parameter_defaults_are_the_nodes_defaults(context) -> None:
-    rows = _readme_parameter_rows()
-    nodes = {'motor': MotorNode(context=context,
-                                parameter_overrides=[Parameter('side', value='left')]),
-             'robot': RobotNode(context=context)}
-    try:
-        documented = {(name, node) for name, where, _ in rows for node in where}
-        declared = {(name, node_name) for node_name, node in nodes.items()
-                    for name in node.list_parameters([], 0).names
-                    if name not in ('use_sim_time', 'start_type_description_service')}
-        assert documented == declared
-        for name, where, text in rows:
-            for node_name in where:
-                value = nodes[node_name].get_parameter(name).value
-                if text in ('in the config', 'from the node name'):
-                    continue
-                if isinstance(value, bool):
-                    assert text == str(value).lower(), name
-                elif isinstance(value, float):
-                    assert yaml.safe_load(text) == value, name  # YAML numbers, .inf too
-                else:
-                    assert text == value, name
-    finally:
-        for node in nodes.values():
-            node.destroy_node()

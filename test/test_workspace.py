@@ -8,6 +8,7 @@ import math
 import os
 import re
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -22,16 +23,18 @@ WMR_INTERFACES = [
     ('wmr_msgs', 'msg', 'WheelSpeeds'),
     ('wmr_msgs', 'msg', 'ControllerState'),
     ('wmr_msgs', 'srv', 'PlanPath'),
+    ('wmr_msgs', 'action', 'NavigateToPose'),
 ]
 
 
 def _interface_files() -> list[tuple[str, str, str]]:
-    """Every .msg/.srv under src/wmr_msgs, so a new type cannot skip these tests."""
+    """Every .msg/.srv/.action under src/wmr_msgs, so a new type cannot skip these tests."""
     root = REPO_ROOT / 'src' / 'wmr_msgs'
     return sorted(('wmr_msgs', path.parent.name, path.stem)
-                  for kind in ('msg', 'srv') for path in (root / kind).glob(f'*.{kind}'))
+                  for kind in ('msg', 'srv', 'action') for path in (root / kind).glob(f'*.{kind}'))
 
 
+@pytest.mark.unit
 def test_interface_list_is_complete() -> None:
     assert sorted(WMR_INTERFACES) == _interface_files()
 
@@ -44,7 +47,14 @@ def _filled(message):
     """Set every field of a message to a non-default value, recursively."""
     for field, kind in message.get_fields_and_field_types().items():
         value = getattr(message, field)
-        if kind == 'string':
+        fixed = re.fullmatch(r'(\w+)\[(\d+)\]', kind)  # e.g. the goal id's uint8[16]
+        if fixed:
+            base, size = fixed.group(1), int(fixed.group(2))
+            element = 1.25 if base in ('float', 'double') else 7
+            setattr(message, field, [element] * size)
+        elif kind.startswith('sequence<'):
+            continue
+        elif kind == 'string':
             setattr(message, field, f'{field}-value')
         elif kind == 'boolean':
             setattr(message, field, True)
@@ -52,17 +62,23 @@ def _filled(message):
             setattr(message, field, 1.25)
         elif kind.startswith(('int', 'uint')):
             setattr(message, field, 7)
-        elif kind.startswith('sequence<'):
-            continue
         elif hasattr(value, 'get_fields_and_field_types'):
             _filled(value)
     return message
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('package,kind,name', WMR_INTERFACES)
 def test_interface_round_trips_through_cdr(package: str, kind: str, name: str) -> None:
     cls = _import(package, kind, name)
-    parts = [cls] if kind == 'msg' else [cls.Request, cls.Response]
+    if kind == 'msg':
+        parts = [cls]
+    elif kind == 'srv':
+        parts = [cls.Request, cls.Response]
+    else:  # the action's own parts and the wrappers rclpy.action sends them in
+        parts = [cls.Goal, cls.Result, cls.Feedback, cls.Impl.FeedbackMessage,
+                 cls.Impl.SendGoalService.Request, cls.Impl.SendGoalService.Response,
+                 cls.Impl.GetResultService.Request, cls.Impl.GetResultService.Response]
     for part in parts:
         message = _filled(part())
         data = serialize_message(message)
@@ -71,6 +87,7 @@ def test_interface_round_trips_through_cdr(package: str, kind: str, name: str) -
         assert deserialize_message(data, part) != part()
 
 
+@pytest.mark.unit
 def test_wheel_speeds_fields_and_units() -> None:
     from wmr_msgs.msg import WheelSpeeds
 
@@ -78,6 +95,7 @@ def test_wheel_speeds_fields_and_units() -> None:
     assert fields == {'header': 'std_msgs/Header', 'left': 'double', 'right': 'double'}
 
 
+@pytest.mark.unit
 def test_controller_state_fields() -> None:
     from wmr_msgs.msg import ControllerState
 
@@ -88,6 +106,7 @@ def test_controller_state_fields() -> None:
         'waypoint_index': 'uint32', 'waypoint_count': 'uint32', 'goal_reached': 'boolean'}
 
 
+@pytest.mark.unit
 def test_plan_path_contract_matches_nav2_codes() -> None:
     from wmr_msgs.srv import PlanPath
 
@@ -110,6 +129,88 @@ def test_plan_path_contract_matches_nav2_codes() -> None:
         assert response[field] == kind
 
 
+@pytest.mark.unit
+def test_navigate_to_pose_contract_follows_nav2() -> None:
+    from wmr_msgs.action import NavigateToPose
+
+    assert NavigateToPose.Goal.get_fields_and_field_types() == {
+        'pose': 'geometry_msgs/PoseStamped', 'law': 'string', 'planner_id': 'string'}
+    # nav2_msgs/action/NavigateToPose (Jazzy) feedback, number_of_recoveries -> number_of_replans
+    assert NavigateToPose.Feedback.get_fields_and_field_types() == {
+        'current_pose': 'geometry_msgs/PoseStamped',
+        'navigation_time': 'builtin_interfaces/Duration',
+        'estimated_time_remaining': 'builtin_interfaces/Duration',
+        'number_of_replans': 'int16', 'distance_remaining': 'float'}
+    assert NavigateToPose.Result.get_fields_and_field_types() == {
+        'error_code': 'uint16', 'error_msg': 'string'}
+    codes = {name: value for name, value in vars(NavigateToPose.Result).items()
+             if name.isupper() and isinstance(value, int)}
+    # nav2_msgs' NavigateToPose values (Kilted and later; Jazzy's defines only NONE) where Nav2
+    # has the code, wmr's own from 9010
+    nav2 = {'NONE': 0, 'UNKNOWN': 9000, 'TF_ERROR': 9002, 'TIMEOUT': 9003}
+    assert {k: codes[k] for k in nav2} == nav2
+    ours = {k: v for k, v in codes.items() if k not in nav2}
+    assert set(ours) == {'INVALID_GOAL', 'INVALID_LAW', 'INVALID_PLANNER', 'NO_VALID_PATH',
+                         'PLANNER_UNAVAILABLE', 'CONTROLLER_FAILED'}
+    assert len(set(ours.values())) == len(ours) and all(9010 <= v < 9100 for v in ours.values())
+
+
+@pytest.mark.unit
+def test_navigate_to_pose_hashes_agree_with_rosbags() -> None:
+    """rosidl's RIHS01 of the goal, result and feedback, recomputed by rosbags (REP 2011)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    share = Path(get_package_share_directory('wmr_msgs')) / 'action'
+    installed = {h['type_name']: h['hash_string'] for h in
+                 json.loads((share / 'NavigateToPose.json').read_text())['type_hashes']}
+    sections = re.split(r'^---$', (share / 'NavigateToPose.action').read_text(), flags=re.M)
+    assert len(sections) == 3
+    for section, part in zip(sections, ('Goal', 'Result', 'Feedback')):
+        type_name = f'wmr_msgs/action/NavigateToPose_{part}'
+        store.register(get_types_from_msg(section, type_name))
+        assert store.hash_rihs01(type_name) == installed[type_name], part
+
+
+@pytest.mark.unit
+def test_navigate_to_pose_goal_feedback_and_result_through_rclpy_action(ros_probe) -> None:
+    """The generated action type works with rclpy.action: goal, feedback and result arrive."""
+    from rclpy.action import ActionClient, ActionServer
+
+    from wmr_msgs.action import NavigateToPose
+
+    def execute(goal_handle):
+        feedback = NavigateToPose.Feedback(distance_remaining=2.5, number_of_replans=1)
+        feedback.current_pose.pose.position.x = goal_handle.request.pose.pose.position.x - 2.5
+        goal_handle.publish_feedback(feedback)
+        time.sleep(0.2)  # let the feedback reach the client before the result
+        goal_handle.succeed()
+        return NavigateToPose.Result(error_code=NavigateToPose.Result.NONE)
+
+    server = ActionServer(ros_probe.node, NavigateToPose, 'navigate_to_pose', execute)
+    client = ActionClient(ros_probe.node, NavigateToPose, 'navigate_to_pose')
+    try:
+        assert client.wait_for_server(timeout_sec=10.0)
+        received = []
+        goal = NavigateToPose.Goal(law='f3mpi', planner_id='astar')
+        goal.pose.header.frame_id = 'map'
+        goal.pose.pose.position.x = 20.0
+        sent = client.send_goal_async(goal, feedback_callback=lambda m: received.append(m))
+        ros_probe.wait_for(sent.done, 10.0, 'the goal response')
+        handle = sent.result()
+        assert handle.accepted
+        result = handle.get_result_async()
+        ros_probe.wait_for(result.done, 10.0, 'the result')
+        assert result.result().result.error_code == NavigateToPose.Result.NONE
+        ros_probe.wait_for(lambda: received, 5.0, 'the feedback')
+        assert received[0].feedback.distance_remaining == 2.5
+        assert received[0].feedback.current_pose.pose.position.x == 17.5
+    finally:
+        client.destroy()
+        server.destroy()
+
+
+@pytest.mark.unit
 @pytest.mark.parametrize('package,kind,name', WMR_INTERFACES)
 def test_type_description_installed(package: str, kind: str, name: str) -> None:
     share = Path(get_package_share_directory(package))
@@ -129,6 +230,7 @@ def _readme_executables() -> list[tuple[str, str]]:
     return rows
 
 
+@pytest.mark.unit
 def test_readme_names_every_console_script() -> None:
     declared = set()
     for setup in (REPO_ROOT / 'src').glob('*/setup.py'):
@@ -137,6 +239,7 @@ def test_readme_names_every_console_script() -> None:
     assert declared == set(_readme_executables())
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('package,executable', _readme_executables())
 def test_ros2_run_layout(package: str, executable: str) -> None:
     prefix = Path(get_package_prefix(package))
@@ -147,36 +250,129 @@ def test_ros2_run_layout(package: str, executable: str) -> None:
     assert (prefix / 'share' / package / 'package.xml').is_file()
 
 
-# Python import name -> the rosdep key a package.xml declares for it.
+# Python import name -> the rosdep key a package.xml declares for it (each key checked against
+# ros/rosdistro: docs/rosdep-keys.json, test_rosdep_keys.py). mcap and mcap_ros2 come with the
+# pip key mcap-ros2-support (pip installs mcap, and mcap zstandard and lz4, as its dependencies).
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'numba': 'python3-numba',
-               'matplotlib': 'python3-matplotlib', 'zstandard': 'python3-zstandard',
-               'PIL': 'python3-pil'}
+               'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil',
+               'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
+               'pytest': 'python3-pytest', 'scipy': 'python3-scipy',
+               'networkx': 'python3-networkx', 'control': 'python-control-pip',
+               'rosbags': 'python3-rosbags-pip', 'shapely': 'python3-shapely',
+               'tqdm': 'python3-tqdm'}
+# imported with no rosdep key at all: pip-installed (requirements*.txt), named in a package.xml
+# comment and in the README's install notes
+PIP_ONLY = {'skfuzzy': 'scikit-fuzzy', 'cma': 'cma', 'distributed': 'distributed'}
 
 
-def _imported_top_level_names(package: str) -> set[str]:
+def _imported_top_level_names(*directories: Path) -> set[str]:
+    """Top-level modules imported by the .py files under ``directories`` (subpackages too),
+    without the standard library and the directories' own modules."""
     import ast
     import sys
 
     names: set[str] = set()
-    for source in (REPO_ROOT / 'src' / package / package).glob('*.py'):
-        for node in ast.walk(ast.parse(source.read_text())):
-            if isinstance(node, ast.Import):
-                names.update(alias.name.split('.')[0] for alias in node.names)
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names.add(node.module.split('.')[0])
-    return {name for name in names
-            if name not in sys.stdlib_module_names and name not in ('__future__', package)}
+    local: set[str] = {directory.name for directory in directories}
+    for directory in directories:
+        local.update(path.name for path in directory.rglob('*') if path.is_dir())  # test/support
+        for source in directory.rglob('*.py'):
+            local.add(source.stem)
+            for node in ast.walk(ast.parse(source.read_text())):
+                if isinstance(node, ast.Import):
+                    names.update(alias.name.split('.')[0] for alias in node.names)
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    names.add(node.module.split('.')[0])
+    return {name for name in names if name not in sys.stdlib_module_names
+            and name != '__future__' and name not in local}
 
 
-@pytest.mark.parametrize('package', ['wmr_sim', 'wmr_control', 'wmr_planner'])
+def _declared(xml: str, tags: str = r'(?:exec_|test_|build_)?depend') -> set[str]:
+    return set(re.findall(rf'<{tags}>([^<]+)</{tags}>', xml))
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize('package', ['wmr_common', 'wmr_sim', 'wmr_control', 'wmr_planner'])
 def test_package_xml_declares_every_import(package: str) -> None:
-    """rosdep installs what package.xml names: each imported package must be declared."""
+    """rosdep installs what package.xml names: each imported package must be declared.
+
+    Every module of the package counts, subpackages (wmr_sim.bag) included.
+    """
     xml = (REPO_ROOT / 'src' / package / 'package.xml').read_text()
-    declared = set(re.findall(r'<(?:exec_)?depend>([^<]+)</(?:exec_)?depend>', xml))
-    needed = {ROSDEP_KEYS.get(name, name) for name in _imported_top_level_names(package)}
+    declared = _declared(xml, r'(?:exec_)?depend')
+    needed = {ROSDEP_KEYS.get(name, name)
+              for name in _imported_top_level_names(REPO_ROOT / 'src' / package / package)
+              if name not in PIP_ONLY}
     assert needed - declared == set(), f'{package}/package.xml lacks {sorted(needed - declared)}'
 
 
+@pytest.mark.unit
+def test_test_bench_and_script_imports_are_declared_or_documented_pip_only() -> None:
+    """What the tests, benchmarks and scripts import is some package's dependency.
+
+    A module with no rosdep key is in PIP_ONLY, named in a package.xml comment and in the
+    README's install notes.
+    """
+    packages = list((REPO_ROOT / 'src').glob('*/package.xml'))
+    xmls = '\n'.join(p.read_text() for p in packages)
+    declared = _declared(xmls) | {p.parent.name for p in packages}
+    imported = _imported_top_level_names(*(REPO_ROOT / d for d in ('test', 'bench', 'scripts')))
+    needed = {ROSDEP_KEYS.get(name, name) for name in imported if name not in PIP_ONLY}
+    assert needed - declared == set(), f'no package.xml declares {sorted(needed - declared)}'
+    anywhere = imported | _imported_top_level_names(REPO_ROOT / 'src')
+    for module, distribution in PIP_ONLY.items():
+        assert module in anywhere, f'{module} is no longer imported: drop it from PIP_ONLY'
+        assert distribution in xmls and distribution in README, distribution
+
+
+@pytest.mark.unit
+def test_no_package_declares_a_key_known_not_to_exist() -> None:
+    # the keys issue 14 found missing from ros/rosdistro; their replacements are in ROSDEP_KEYS
+    xmls = '\n'.join(p.read_text() for p in (REPO_ROOT / 'src').glob('*/package.xml'))
+    assert not {'python3-zstandard', 'python3-control', 'mcap'} & _declared(xmls)
+
+
+@pytest.mark.unit
+def test_license_file_is_the_apache_license_every_package_declares() -> None:
+    text = (REPO_ROOT / 'LICENSE').read_text()
+    assert text.split()[:5] == ['Apache', 'License', 'Version', '2.0,', 'January']
+    assert 'TERMS AND CONDITIONS FOR USE, REPRODUCTION, AND DISTRIBUTION' in text
+    assert 'END OF TERMS AND CONDITIONS' in text
+    for xml in (REPO_ROOT / 'src').glob('*/package.xml'):
+        assert re.findall(r'<license>([^<]+)</license>', xml.read_text()) == ['Apache-2.0'], xml
+    for setup in (REPO_ROOT / 'src').glob('*/setup.py'):
+        assert "license='Apache-2.0'" in setup.read_text(), setup
+
+
+def _git_identities() -> set[tuple[str, str]]:
+    log = subprocess.run(['git', 'log', '--format=%an%x09%ae'], cwd=REPO_ROOT,
+                         capture_output=True, text=True)
+    if log.returncode != 0:
+        pytest.skip('not a git checkout')
+    return {tuple(line.split('\t')) for line in log.stdout.splitlines() if '\t' in line}
+
+
+@pytest.mark.slow
+def test_package_metadata_names_a_real_maintainer_and_one_version() -> None:
+    identities = _git_identities()
+    versions = set()
+    for xml_path in sorted((REPO_ROOT / 'src').glob('*/package.xml')):
+        xml = xml_path.read_text()
+        (maintainer,) = re.findall(r'<maintainer email="([^"]+)">([^<]+)</maintainer>', xml)
+        email, name = maintainer
+        assert (name, email) in identities, f'{xml_path}: {name} <{email}> is not in git log'
+        (version,) = re.findall(r'<version>([^<]+)</version>', xml)
+        setup = xml_path.parent / 'setup.py'
+        if setup.exists():
+            text = setup.read_text()
+            assert f"version='{version}'" in text and f"maintainer='{name}'" in text and \
+                f"maintainer_email='{email}'" in text, setup
+        if xml_path.parent.name.startswith('wmr_'):
+            versions.add(version)
+    # one version for the workspace's own packages, past the 0.1.0 they were first written as
+    assert len(versions) == 1 and versions != {'0.1.0'}, versions
+
+
+@pytest.mark.unit
 def test_readme_shows_the_two_commands_and_ci_runs_one() -> None:
     assert re.search(r'^make run$', README, flags=re.MULTILINE)
     assert re.search(r'^make test$', README, flags=re.MULTILINE)
@@ -186,6 +382,7 @@ def test_readme_shows_the_two_commands_and_ci_runs_one() -> None:
     assert 'make test' in commands
 
 
+@pytest.mark.slow
 def test_build_outputs_are_ignored() -> None:
     ignored = subprocess.run(
         ['git', 'check-ignore', '.venv/', 'build/', 'install/', 'log/', 'runs/'],
@@ -195,6 +392,7 @@ def test_build_outputs_are_ignored() -> None:
     assert ignored.stdout.split() == ['.venv/', 'build/', 'install/', 'log/', 'runs/']
 
 
+@pytest.mark.graph
 def test_plan_path_between_two_processes(graph, ros_probe) -> None:
     """A PlanPath request crosses from this process to the planner process and back.
 
