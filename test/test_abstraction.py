@@ -22,6 +22,8 @@ from wmr_planner.grid import PlanningGrid, path_length
 from wmr_planner.maps import office_floor
 from wmr_planner.result import Budget
 
+pytestmark = pytest.mark.unit
+
 
 def random_grid(seed: int, shape=(37, 45), density: float = 0.25) -> PlanningGrid:
     rng = np.random.default_rng(seed)

@@ -38,6 +38,7 @@ def random_case(rng: np.random.Generator, size: int = 48):
             return grid, (int(sx), int(sy)), (int(gx), int(gy))
 
 
+@pytest.mark.unit
 def test_valid_and_near_optimal_on_random_maps() -> None:
     rng = np.random.default_rng(11)
     ratios = []
@@ -55,6 +56,7 @@ def test_valid_and_near_optimal_on_random_maps() -> None:
     assert np.mean(ratios) <= 1.02 and max(ratios) <= 1.10
 
 
+@pytest.mark.unit
 def test_near_optimal_on_a_small_office_floor() -> None:
     """Rooms and doors: the colony must find which doors lead to the goal."""
     grid = PlanningGrid(office_floor(40.0, 30.0, 0.1, seed=2), robot_radius=0.22)
@@ -72,6 +74,7 @@ def test_near_optimal_on_a_small_office_floor() -> None:
     assert min(ratios) >= 1.0 - 1e-9 and np.mean(ratios) <= 1.01 and max(ratios) <= 1.03
 
 
+@pytest.mark.unit
 def test_same_seed_same_plan() -> None:
     grid, start, goal = random_case(np.random.default_rng(3), size=96)
     params = AcoParams(max_grid_cells=0, cluster_size=8, ants=2, local_search=False,
@@ -86,6 +89,7 @@ def test_same_seed_same_plan() -> None:
     assert len(others | {first.best_lengths}) > 1
 
 
+@pytest.mark.unit
 def test_pheromone_stays_within_mmas_bounds() -> None:
     grid, start, goal = random_case(np.random.default_rng(8))
     params = AcoParams(max_grid_cells=0, cluster_size=8, rho=0.3, tau_ratio=10.0)
@@ -98,6 +102,7 @@ def test_pheromone_stays_within_mmas_bounds() -> None:
     assert tau.max() <= tau_max * (1 + 1e-9) and tau.min() >= tau_max / 10.0 * (1 - 1e-9)
 
 
+@pytest.mark.unit
 def test_unreachable_budget_and_stop() -> None:
     lethal = np.zeros((40, 40), dtype=bool)
     lethal[20, :] = True
@@ -122,6 +127,7 @@ def test_unreachable_budget_and_stop() -> None:
     assert_valid_grid_path(grid, result.cells, start, goal)
 
 
+@pytest.mark.unit
 def test_warm_start_on_the_same_and_on_a_changed_map() -> None:
     """A trail from an earlier colony starts the next one: same map, same graph arcs; after the
     map changed, every arc joining the same two cells keeps its pheromone, new arcs start at
@@ -164,6 +170,7 @@ def test_warm_start_on_the_same_and_on_a_changed_map() -> None:
     assert not Trail.of_cells(grid.width, grid.height, 0, 1, np.ones(grid.cells)).fits(new_graph)
 
 
+@pytest.mark.unit
 def test_trail_store_keeps_the_latest_per_goal_and_is_bounded() -> None:
     store = TrailStore(capacity=2)
     trails = [Trail.of_cells(4, 4, 0, goal, np.full(16, float(goal))) for goal in (1, 2, 3)]
@@ -174,6 +181,7 @@ def test_trail_store_keeps_the_latest_per_goal_and_is_bounded() -> None:
     assert store.get(3).values.max() == 0.0
 
 
+@pytest.mark.unit
 def test_per_request_memory_does_not_grow_with_the_map() -> None:
     """After the map is prepared, a request allocates in proportion to the abstract graph
     (nodes, arcs: about 1/14 of the cells here) and the path, not to the map: a few bytes per
@@ -192,6 +200,7 @@ def test_per_request_memory_does_not_grow_with_the_map() -> None:
     assert peak < 4 * grid.cells, f'{peak} bytes for a map of {grid.cells} cells'
 
 
+@pytest.mark.slow  # an interpreter of its own, for a clean peak RSS
 def test_four_concurrent_requests_on_a_large_map_stay_within_memory() -> None:
     """The process's peak RSS (ru_maxrss) after the map is ready, then after four concurrent
     aco requests on a 9M-cell floor: the requests add a few tens of MB, where four grid

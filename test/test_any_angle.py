@@ -22,6 +22,8 @@ from wmr_planner.maps import thesis_scenario
 from wmr_planner.planning import plan_path
 from wmr_planner.smoothing import polyline_length
 
+pytestmark = pytest.mark.unit
+
 OFFSET = 1e-7  # [m]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy import stats
 
 from wmr_planner.colony import (
@@ -12,6 +13,8 @@ from wmr_planner.colony import (
     seed_state,
     uniform,
 )
+
+pytestmark = pytest.mark.unit
 
 
 def reference_loop_free(sequence: list[int]) -> list[int]:
