@@ -31,6 +31,7 @@ optimum on both; driven no longer than A*'s (mean ratio <= 1.0); astar median <=
 warehouse and never TIMEOUT; overrun <= 50 ms; 4 concurrent requests on 16M cells < 2 GB.
 
     python bench/planner_bench.py [--quick]   # --quick: a smoke run, no 16M floor
+    python bench/planner_bench.py --real-maps # only the real-maps suite and the 16M process
 """
 
 from __future__ import annotations
@@ -419,45 +420,16 @@ def node_memory(requests: int = 4) -> dict[str, float]:
                 codes = [f.result().error_code if f.done() else None for f in futures]
                 peaks[f'{requests} x {planner}'] = vm_hwm(process.pid)
                 peaks[f'{planner} codes'] = codes
+    executor.shutdown(timeout_sec=2.0)  # spin returns before the context goes away
+    spinner.join(timeout=2.0)
     node.destroy_node()
     rclpy.try_shutdown(context=context)
-    spinner.join(timeout=2.0)
     lock.close()
     return peaks
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--quick', action='store_true',
-                        help='fewer cases (2 map seeds, 3 circle maps, every 8th Moving AI '
-                             'scenario, 3 pairs on depot and warehouse, no 16M floor), a smoke '
-                             'run')
-    args = parser.parse_args(argv)
-    warm_up()  # load the compiled kernels once so no suite pays for it
-    began = time.perf_counter()
-    if args.quick:
-        thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..2)',
-                           thesis_cases(range(1, 3)), baseline_every=10)
-        circles = run_suite('100 x 100, 30 circles (seeds 1..3)', circle_cases(range(1, 4)),
-                            baseline_every=3)
-        moving = run_suite('Moving AI random-32-32-20 (every 8th)', movingai_cases()[::8],
-                           baseline_every=26)
-    else:
-        thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..10)',
-                           thesis_cases(range(1, 11)), baseline_every=5)
-        circles = run_suite('100 x 100, 30 circles (seeds 1..20)', circle_cases(range(1, 21)),
-                            baseline_every=4)
-        moving = run_suite('Moving AI random-32-32-20 (409 scenarios)', movingai_cases(),
-                           baseline_every=8)
-
-    real = real_maps_suite(['depot', 'warehouse'] if args.quick else
-                           ['depot', 'warehouse', 'floor'], 3 if args.quick else 10)
-    memory = {} if args.quick else node_memory()
-
-    def figures(tallies, key):
-        tally = tallies[key]
-        return np.mean(tally.ratios), np.max(tally.ratios), np.median(tally.times)
-
+def small_suites_summary(thesis, circles, moving, figures) -> list[tuple[str, bool]]:
+    """Print the small suites' closing lines; their target checks."""
     t_mean, t_worst, t_median = figures(thesis, 'aco')
     c_mean, c_worst, c_median = figures(circles, 'aco')
     m_mean, m_worst, m_median = figures(moving, 'aco')
@@ -489,6 +461,49 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  aco_thesis mean ratio: {beside('aco_thesis')}")
     print('  PythonRobotics-style Ant System mean ratio (median time): '
           f"{beside('Ant System (baseline)', with_time=True)}")
+    return checks
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--quick', action='store_true',
+                        help='fewer cases (2 map seeds, 3 circle maps, every 8th Moving AI '
+                             'scenario, 3 pairs on depot and warehouse, no 16M floor), a smoke '
+                             'run')
+    parser.add_argument('--real-maps', action='store_true',
+                        help='only the real-maps suite (depot, warehouse, 16M floor) and the '
+                             'planner process on the 16M floor')
+    args = parser.parse_args(argv)
+    warm_up()  # load the compiled kernels once so no suite pays for it
+    began = time.perf_counter()
+    if args.real_maps:
+        thesis = circles = moving = None
+    elif args.quick:
+        thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..2)',
+                           thesis_cases(range(1, 3)), baseline_every=10)
+        circles = run_suite('100 x 100, 30 circles (seeds 1..3)', circle_cases(range(1, 4)),
+                            baseline_every=3)
+        moving = run_suite('Moving AI random-32-32-20 (every 8th)', movingai_cases()[::8],
+                           baseline_every=26)
+    else:
+        thesis = run_suite('thesis scenarios (1..10 obstacles x seeds 1..10)',
+                           thesis_cases(range(1, 11)), baseline_every=5)
+        circles = run_suite('100 x 100, 30 circles (seeds 1..20)', circle_cases(range(1, 21)),
+                            baseline_every=4)
+        moving = run_suite('Moving AI random-32-32-20 (409 scenarios)', movingai_cases(),
+                           baseline_every=8)
+
+    real = real_maps_suite(['depot', 'warehouse'] if args.quick else
+                           ['depot', 'warehouse', 'floor'], 3 if args.quick else 10)
+    memory = {} if args.quick else node_memory()
+
+    def figures(tallies, key):
+        tally = tallies[key]
+        return np.mean(tally.ratios), np.max(tally.ratios), np.median(tally.times)
+
+    checks = [] if thesis is None else small_suites_summary(thesis, circles, moving, figures)
+    if thesis is None:
+        print('\nClosing note:')
     for name, result in real.items():
         times = {p: np.array(tally.times) for p, tally in result['tallies'].items()}
         print(f'  {name}: aco median {np.median(times["aco"]) * 1e3:.0f} ms (max '

@@ -80,7 +80,7 @@ def _search(free, width, height, goal, g_cost, parent, state, heap, size, expans
                 state[neighbour] = _OPEN
                 h = octile_to(nx, ny, gx, gy)
                 heap, size = heap_push(heap, size, tentative + h, h, neighbour)
-        if spend(work, 8, slice_end):
+        if spend(work, 32, slice_end):  # a clock read every 8192 expansions (~5-10 ms)
             return _SEARCHING, heap, size, expansions
     return _EXHAUSTED, heap, size, expansions
 

@@ -564,23 +564,44 @@ def tighten(grid: PlanningGrid, points: np.ndarray, budget: Budget | None = None
 
 def reduce_to_turning_points(points: np.ndarray) -> np.ndarray:
     """Drop repeated points and points where the direction does not change."""
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    distinct = [points[0]] if len(points) else []
-    for point in points[1:]:
-        if np.hypot(*(point - distinct[-1])) > _EPS:
-            distinct.append(point)
-    if len(distinct) <= 2:
-        return np.array(distinct).reshape(-1, 2)
-    kept = [distinct[0]]
-    for current, following in zip(distinct[1:-1], distinct[2:]):
-        incoming, outgoing = current - kept[-1], following - current
-        cross = incoming[0] * outgoing[1] - incoming[1] * outgoing[0]
-        straight_on = abs(cross) <= _EPS * np.hypot(*incoming) * np.hypot(*outgoing) \
-            and incoming @ outgoing > 0.0
+    points = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+    return points[_turning_points(points, _EPS)]
+
+
+@njit(cache=True, nogil=True)
+def _turning_points(points, eps):
+    """Indices of the points :func:`reduce_to_turning_points` keeps: a point closer than
+    ``eps`` to the last distinct one is a repeat; a distinct point is dropped when the
+    direction from the last kept point to it and from it to the next distinct point is the
+    same (cross product within ``eps`` of the lengths' product, dot product positive). A
+    compiled loop: the raw path of a large map has thousands of points, and this runs twice
+    per request, after the search, inside the budget."""
+    n = points.shape[0]
+    distinct = np.empty(n, dtype=np.int64)
+    count = 0
+    for k in range(n):
+        if count == 0 or math.hypot(points[k, 0] - points[distinct[count - 1], 0],
+                                    points[k, 1] - points[distinct[count - 1], 1]) > eps:
+            distinct[count] = k
+            count += 1
+    if count <= 2:
+        return distinct[:count].copy()
+    kept = np.empty(count, dtype=np.int64)
+    kept[0] = distinct[0]
+    size = 1
+    for j in range(1, count - 1):
+        current, following, last = distinct[j], distinct[j + 1], kept[size - 1]
+        in_x, in_y = points[current, 0] - points[last, 0], points[current, 1] - points[last, 1]
+        out_x = points[following, 0] - points[current, 0]
+        out_y = points[following, 1] - points[current, 1]
+        cross = in_x * out_y - in_y * out_x
+        straight_on = (abs(cross) <= eps * math.hypot(in_x, in_y) * math.hypot(out_x, out_y)
+                       and in_x * out_x + in_y * out_y > 0.0)
         if not straight_on:
-            kept.append(current)
-    kept.append(distinct[-1])
-    return np.array(kept)
+            kept[size] = current
+            size += 1
+    kept[size] = distinct[count - 1]
+    return kept[:size + 1].copy()
 
 
 def smooth(grid: PlanningGrid, points: np.ndarray, *, shortcut: bool = True,
