@@ -4,6 +4,6 @@
 # Written by wmr_sim.scenario_gen thesis-examples.
 obstacles:
 - radius: 1.0
-  appear: 0.8333333333333336
+  appear: 0.8333333333333334
   path:
-  - [0.0, 9.47998304005088, 6.299989400031801]
+  - [0.0, 9.468900754871173, 6.317679945628777]
