@@ -6,15 +6,23 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit, objmode
 
-__all__ = ['CLOCK_EVERY', 'Budget', 'PlanResult', 'spend']
+from wmr_planner.errors import PlannerTimedOut
+
+__all__ = ['CLOCK_EVERY', 'SLICE', 'Budget', 'PlanResult', 'spend']
 
 # Work units (inner-loop steps of a compiled kernel) between two clock reads in :func:`spend`:
 # about a millisecond of work, so a deadline is overrun by about that much.
 CLOCK_EVERY = 1 << 18
+# [s] longest a compiled kernel runs before it returns to Python, which then polls the stop
+# callable (and lets signal handlers run): long work is done in slices of at most this.
+SLICE = 0.02
+
+_REASONS = {'time_limit': 'ran out of time', 'stopped': 'was stopped'}
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,8 +37,15 @@ class PlanResult:
         planning_time: [s] wall time spent in the planner.
         stop_reason: why the search ended ('goal' for A*; for ACO 'converged',
             'lower_bound', 'max_iterations', 'time_limit' or 'stopped').
-        pheromone: (height, width) final pheromone per cell (ACO planners), else None.
-        best_lengths: [m] best-so-far length after each colony iteration (ACO planners).
+        pheromone: final pheromone (ACO planners), else None: per cell (height, width), or
+            for the colony on the cluster graph the largest on an arc of each cluster
+            (rows, columns of clusters).
+        best_lengths: [m] best-so-far length after each colony iteration (ACO planners; on the
+            cluster graph, of the colony's graph tour before it is refined to the grid).
+        pheromone_cell_size: map cells per side of one ``pheromone`` cell (1, or the cluster
+            size).
+        trail: the colony's final pheromone as a :class:`~wmr_planner.pheromone.Trail`, to
+            start a later colony from (``aco``), else None.
     """
 
     planner: str
@@ -41,6 +56,8 @@ class PlanResult:
     stop_reason: str
     pheromone: np.ndarray | None = None
     best_lengths: tuple[float, ...] = field(default=())
+    pheromone_cell_size: int = 1
+    trail: Any = None
 
 
 class Budget:
@@ -72,6 +89,18 @@ class Budget:
         if self.should_stop is not None and self.should_stop():
             return 'stopped'
         return None
+
+    def slice_end(self) -> float:
+        """perf_counter() value at which a kernel slice returns: the deadline or SLICE away."""
+        return min(self.deadline, time.perf_counter() + SLICE)
+
+    def check(self, doing: str) -> None:
+        """Raise PlannerTimedOut ('<doing> ran out of time after ... s') if planning must end.
+
+        Called between the slices of long work (map preparation, search)."""
+        reason = self.exhausted()
+        if reason:
+            raise PlannerTimedOut(f'{doing} {_REASONS[reason]} after {self.elapsed():.3f} s')
 
 
 @njit(cache=True, nogil=True)
