@@ -34,6 +34,7 @@ from wmr_planner.errors import (
     StartOutsideMap,
 )
 from wmr_planner.grid import PlanningGrid
+from wmr_planner.maps import THESIS_GOAL, THESIS_ROBOT_RADIUS, THESIS_START, thesis_scenario
 from wmr_planner.pheromone import Trail
 from wmr_planner.result import Budget, PlanResult
 from wmr_planner.smoothing import polyline_length, smooth
@@ -186,3 +187,9 @@ def warm_up() -> None:
         plan_path(grid, (0.5, 0.5), (11.5, 6.5), planner='aco',
                   params=aco.AcoParams(max_grid_cells=0, cluster_size=4),
                   budget=Budget(time_limit=60.0))
+        # the thesis map with its robot: the smoothing's tightening around obstacle corners
+        # (not reached on the tiny grid), which took the first request 8 s to compile
+        thesis = PlanningGrid(thesis_scenario().occupancy, THESIS_ROBOT_RADIUS)
+        for planner in PLANNERS:
+            plan_path(thesis, THESIS_START, THESIS_GOAL, planner=planner,
+                      budget=Budget(time_limit=60.0))
