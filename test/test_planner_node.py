@@ -345,8 +345,9 @@ def test_bad_map_file_keeps_serving_and_bad_parameters_exit(graph, ros_probe) ->
     bad = graph.start('wmr_planner', 'planner', name='planner_bad_parameters',
                       parameters={'aco.rho': 1.0})
     ros_probe.wait_for(lambda: not bad.alive(), 60.0, 'the planner with bad parameters to exit')
-    assert bad.returncode == 1
-    assert 'invalid parameters: invalid ACO parameter: rho must be in (0, 1)' in bad.output()
+    assert bad.returncode == 2  # as every wmr node: a bad start-up value is exit 2, one line
+    assert 'cannot start: invalid ACO parameter: rho must be in (0, 1)' in bad.output()
+    assert 'Traceback' not in bad.output()
 
 
 def test_architecture_doc_lists_every_parameter_with_its_default() -> None:

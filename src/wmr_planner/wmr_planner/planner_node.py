@@ -28,7 +28,6 @@ import traceback
 from collections import OrderedDict
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
@@ -39,11 +38,11 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import Executor, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from wmr_common.ros_node import SPIN_PERIOD, Stopping, run_node
 from wmr_msgs.srv import PlanPath
 from wmr_planner.config import (
     PARAMETERS,
@@ -505,35 +504,29 @@ def fill_time(response: PlanPath.Response, began: float) -> PlanPath.Response:
     return response
 
 
+def _spin(node: PlannerNode, executor: Executor, stopping: Stopping) -> None:
+    """Serve until a signal; then running plans stop at their next slice before the executor
+    and the node go (``run_node`` shuts them down in that order)."""
+    while not stopping():
+        executor.spin_once(timeout_sec=SPIN_PERIOD)
+    node.stopping.set()
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    executor = None
-    try:
-        node = PlannerNode()
-        executor = MultiThreadedExecutor(
-            num_threads=node.config.max_concurrent_plans + SPARE_THREADS)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as error:  # bad start-up parameters
-        rclpy.logging.get_logger('planner').fatal(f'invalid parameters: {error}')
-        return 1
-    except RuntimeError:
-        if rclpy.ok():
-            raise
-        # the executor can fail to build its wait set while SIGINT shuts the context down
-        # (rclpy's RCLError is a RuntimeError): a clean exit all the same
-    finally:
-        if node is not None:
-            node.stopping.set()  # running plans stop at their next slice
-        if executor is not None:
-            executor.shutdown(timeout_sec=5.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    built: list[PlannerNode] = []
+
+    def make_node() -> PlannerNode:
+        built.append(PlannerNode())
+        return built[0]
+
+    def make_executor() -> MultiThreadedExecutor:
+        # a thread per planning slot, and spares for odometry, parameters and queued requests
+        return MultiThreadedExecutor(
+            num_threads=built[0].config.max_concurrent_plans + SPARE_THREADS)
+
+    # a bad start-up value (build_config's ValueError, rclpy's range check) is one line, exit 2
+    return run_node(make_node, name='planner', args=args, spin=_spin, executor=make_executor,
+                    startup_errors=(ValueError,))
 
 
 if __name__ == '__main__':
