@@ -12,6 +12,7 @@ find_package(action_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WheelSpeeds.msg"
   "msg/ControllerState.msg"
+  "msg/Contact.msg"
   "srv/PlanPath.srv"
   "action/NavigateToPose.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs

@@ -25,6 +25,7 @@ setup(
             'robot = wmr_sim.robot_node:main',
             'record = wmr_sim.record_node:main',
             'replay = wmr_sim.replay_node:main',
+            'world = wmr_sim.world_node:main',
         ],
     },
 )

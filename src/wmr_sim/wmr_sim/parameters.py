@@ -1,4 +1,4 @@
-"""The parameters of the wmr_sim nodes as data: motor, robot, record, replay (no rclpy here).
+"""The parameters of the wmr_sim nodes as data: motor, robot, record, replay, world (no rclpy).
 
 One :class:`~wmr_common.parameters.ParameterTable` per executable; the nodes declare from them
 (``wmr_common.ros_parameters.ParameterBinder``), ``scripts/mission.py`` checks its arguments
@@ -21,7 +21,7 @@ from wmr_sim.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from wmr_sim.params import CLOCK_PERIOD, MOTOR_MODELS, PHYSICS_STEP, THESIS_ROBOT, RobotParams
 
 __all__ = ['MOTOR_PARAMETERS', 'RECORD_PARAMETERS', 'REPLAY_PARAMETERS', 'ROBOT_PARAMETERS',
-           'ROBOT_SPECS']
+           'ROBOT_SPECS', 'WORLD_PARAMETERS', 'lidar_params']
 
 
 def _robot(name: str, description: str, unit: str, low: float, high: float,
@@ -166,3 +166,57 @@ REPLAY_PARAMETERS = ParameterTable('replay', (
     ParameterSpec('delay', 0.0, 'pause before playing (after any wait for subscribers)', 's',
                   0.0, 600.0, read_only=True),
 ), validate=_check_replay)
+
+
+def _check_world(values: Mapping[str, Any]) -> None:
+    from wmr_sim.lidar import LidarParams  # numba: only when a world is configured
+
+    lidar_params(values, LidarParams)
+
+
+def lidar_params(values: Mapping[str, Any], kind: type | None = None):
+    """The ``wmr_sim.lidar.LidarParams`` of a world node's values (ValueError if invalid)."""
+    if kind is None:
+        from wmr_sim.lidar import LidarParams as kind
+    return kind(**{name: values[f'lidar.{name}'] for name in _LIDAR_FIELDS})
+
+
+_LIDAR_FIELDS = ('beams', 'angle_min', 'angle_increment', 'range_min', 'range_max', 'noise_std',
+                 'update_rate')
+
+# The world: static map (the planner's sources), the scenario's dynamic obstacles, the LiDAR
+# (defaults of wmr_sim.lidar.LidarParams, Nav2/TurtleBot-like) and contact detection.
+WORLD_PARAMETERS = ParameterTable('world', (
+    ParameterSpec('map_yaml', '', 'Nav2 map_server YAML file of the static map; "" = the thesis '
+                  'scenario (obstacles, scenario_seed), as the planner', read_only=True),
+    ParameterSpec('obstacles', 5, 'number of circular obstacles of the thesis scenario', '',
+                  0, 30, read_only=True),
+    ParameterSpec('scenario_seed', 1, 'random seed of the thesis scenario', '', 0, 2**31 - 1,
+                  read_only=True),
+    ParameterSpec('occupied_threshold', 65, 'map values >= this are walls (the planner\'s '
+                  'threshold); unknown cells are free space to the world', '', 1, 100,
+                  read_only=True),
+    ParameterSpec('scenario', '', 'scenario file of dynamic obstacles (data/scenarios/README.md); '
+                  '"" = none', read_only=True),
+    ParameterSpec('robot_radius', 0.3, "the robot's disc for contact detection (the thesis "
+                  'robot: 0.5 m wheel separation)', 'm', 1e-3, 10.0, read_only=True),
+    ParameterSpec('scan_frame', 'base_link', 'frame_id of scan (the scanner sits at the centre '
+                  'of base_link)', read_only=True),
+    ParameterSpec('lidar.beams', 360, 'beams per scan', '', 1, 100000, read_only=True),
+    ParameterSpec('lidar.angle_min', -math.pi, "beam 0's angle in base_link (beam 180 of the "
+                  'defaults looks ahead)', 'rad', -2.0 * math.pi, 2.0 * math.pi,
+                  read_only=True),
+    ParameterSpec('lidar.angle_increment', 2.0 * math.pi / 360, 'angle between beams; beams x '
+                  'this is at most 2 pi', 'rad', 0.0, 2.0 * math.pi, open_low=True,
+                  read_only=True),
+    ParameterSpec('lidar.range_min', 0.12, 'closer hits are reported as -inf (REP-117)', 'm',
+                  0.0, 1e3, read_only=True),
+    ParameterSpec('lidar.range_max', 10.0, 'no hit within this is reported as +inf (REP-117)',
+                  'm', 1e-3, 1e3, read_only=True),
+    ParameterSpec('lidar.noise_std', 0.01, 'standard deviation of the Gaussian range noise; 0 = '
+                  'none', 'm', 0.0, 10.0, read_only=True),
+    ParameterSpec('lidar.update_rate', 10.0, 'scans per second of sim time (from the /odom '
+                  'pose at or after each scan time)', 'Hz (sim)', 1e-3, 1e3, read_only=True),
+    ParameterSpec('lidar.seed', 0, 'seed of the range noise (same seed, same scans)', '', 0,
+                  2**31 - 1, read_only=True),
+), validate=_check_world)
