@@ -123,7 +123,7 @@ def test_scan_has_the_exact_ranges_of_an_independent_caster(graph, ros_probe, tm
     poses = [((2.2, 1.3, 0.4), 0.5), ((2.2, 1.3, 0.4), 0.52), ((1.0, 3.7, -2.5), 1.2)]
     for pose, t in poses:
         publisher.publish(odom(*pose, t))
-        ros_probe.wait_for(lambda: len(scans.messages) >= 1 + (t > 1.0), 20.0, 'a scan')
+        ros_probe.wait_for(lambda t=t: len(scans.messages) >= 1 + (t > 1.0), 20.0, 'a scan')
     # the odom at 0.52 s is within the same 0.1 s scan period: no scan for it
     assert len(scans.messages) == 2
     angles = -math.pi + np.arange(180) * 2 * math.pi / 180
@@ -163,7 +163,7 @@ def test_noise_has_the_configured_spread(graph, ros_probe, tmp_path) -> None:
     pose = (2.2, 1.3, 0.4)
     for k in range(5):
         publisher.publish(odom(*pose, 0.1 * k))
-        ros_probe.wait_for(lambda: len(scans.messages) > k, 20.0, f'scan {k}')
+        ros_probe.wait_for(lambda k=k: len(scans.messages) > k, 20.0, f'scan {k}')
     truth = slab_ranges(room().blocked, RESOLUTION, ORIGIN, pose,
                         -math.pi + np.arange(360) * 2 * math.pi / 360, [])
     errors = np.concatenate([np.array(s.ranges) - truth for s in scans.messages])
