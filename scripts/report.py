@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Write a run's report: summary.json and PNG plots from a bag (directory or .mcap).
 
-    python scripts/report.py runs/<timestamp>/bag [--out DIR]
+    python scripts/report.py runs/<timestamp>/bag [--out DIR] [--scenario FILE]
 
 The logic is wmr_sim.report.write_report (the mission runner calls it too). Bad input (a
 missing, corrupt or truncated bag) gives one clear line on stderr and exit code 2, never a
-traceback; a truncated bag is reported with what could be recovered.
+traceback (a refused --scenario file too); a truncated bag is reported with what could be
+recovered.
 """
 
 from __future__ import annotations
@@ -20,14 +21,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('bag', help='bag directory or single .mcap file')
     parser.add_argument('--out', default=None,
                         help='output directory (default: <bag>/../report)')
+    parser.add_argument('--scenario', default=None,
+                        help="the run's scenario file (dynamic obstacles): the trajectory plot "
+                        'draws their tracks')
     args = parser.parse_args(argv)
 
     from wmr_sim.bag import BagError
     from wmr_sim.report import write_report
+    from wmr_sim.scenario import ScenarioError
 
     try:
-        summary = write_report(args.bag, args.out)
-    except BagError as error:
+        summary = write_report(args.bag, args.out, scenario=args.scenario)
+    except (BagError, ScenarioError) as error:
         print(f'report: error: {error}', file=sys.stderr)
         return 2
     for recovery in summary['recovered'] or []:

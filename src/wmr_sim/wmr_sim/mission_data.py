@@ -52,6 +52,11 @@ class MissionData:
     odom_yaw: np.ndarray = field(default_factory=lambda: np.empty(0))  # [rad]
     plan: np.ndarray | None = None  # (n, 2) [m] last /plan
     waypoints: np.ndarray | None = None  # (n, 2) [m] last /waypoints
+    # every plan of the run, (stamp [s], (n, 2) [m]) in bag order: more than one when the
+    # planner replanned (dynamic environments, issue 12)
+    plans: list[tuple[float, np.ndarray]] = field(default_factory=list)  # /plan
+    waypoint_paths: list[tuple[float, np.ndarray]] = field(default_factory=list)  # /waypoints
+    scenario: Any = None  # the run's wmr_sim.scenario.Scenario (dynamic obstacles), or None
     goal: tuple[float, float] | None = None  # [m]
     goal_t: float | None = None  # [s] first /goal_pose
     occupancy: OccupancyMap | None = None

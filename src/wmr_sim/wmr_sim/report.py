@@ -231,10 +231,12 @@ def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
         data.odom_yaw = np.array([float(yaw_from_quaternion(
             p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))
             for _, p in odom])
-    for topic, attribute in (('/plan', 'plan'), ('/waypoints', 'waypoints')):
-        paths = [_path_points(v) for _m, v in decoded(topic)]
+    for topic, attribute, every in (('/plan', 'plan', 'plans'),
+                                    ('/waypoints', 'waypoints', 'waypoint_paths')):
+        paths = [(when(m, v), _path_points(v)) for m, v in decoded(topic)]
         if paths:
-            setattr(data, attribute, paths[-1])
+            setattr(data, attribute, paths[-1][1])
+            setattr(data, every, paths)
     for topic, attribute in (('/map', 'occupancy'), ('/planner/pheromone', 'pheromone')):
         grids = []
         for _m, value in decoded(topic):
@@ -352,18 +354,26 @@ def summarize(data: MissionData) -> dict[str, Any]:
 
 
 def write_report(bag_path: str | os.PathLike[str],
-                 out_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+                 out_dir: str | os.PathLike[str] | None = None,
+                 scenario: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """Write ``summary.json`` and the PNG plots of a bag into ``out_dir``; return the summary.
 
     ``out_dir`` defaults to ``<bag>/../report`` (next to the bag directory of a run).
+    ``scenario``: the run's scenario file (dynamic obstacles), whose tracks the trajectory
+    plot draws.
 
     Raises:
         BagError: the bag is missing, not a bag, or corrupt; or ``out_dir`` cannot be written.
+        wmr_sim.scenario.ScenarioError: the scenario file is refused.
     """
     from .report_plots import write_plots  # here: matplotlib only for those who plot
 
     bag_path = Path(bag_path)
     data = read_mission(bag_path)
+    if scenario is not None:
+        from .scenario import load_scenario
+
+        data.scenario = load_scenario(scenario)
     out = Path(out_dir) if out_dir is not None else bag_path.resolve().parent / 'report'
     try:
         out.mkdir(parents=True, exist_ok=True)

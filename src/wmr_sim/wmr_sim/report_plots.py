@@ -52,7 +52,41 @@ def _no_data(axes, text: str) -> None:
     axes.text(0.5, 0.5, text, ha='center', va='center', transform=axes.transAxes, color='gray')
 
 
+def _draw_replans(axes, data: MissionData) -> None:
+    """Every path the controller was given before the last (or every /plan before the last
+    when no waypoints were recorded): what the planner replanned around (issue 12)."""
+    earlier = (data.waypoint_paths or data.plans)[:-1]
+    for k, (_t, points) in enumerate(earlier):
+        if len(points):
+            axes.plot(points[:, 0], points[:, 1], '-', color='tab:purple', lw=0.8, alpha=0.45,
+                      label=f'earlier plans ({len(earlier)})' if k == 0 else None)
+
+
+def _draw_obstacles(axes, data: MissionData) -> None:
+    """Each dynamic obstacle's track while it was live, its disc where it appeared (dotted)
+    and where it was last (or vanished), during the run."""
+    from matplotlib.patches import Circle
+
+    scenario = data.scenario
+    if scenario is None or not len(scenario):
+        return
+    end = float(data.odom_t[-1]) if len(data.odom_t) else None
+    for index, obstacle in enumerate(scenario.obstacles):
+        if end is not None and obstacle.appear > end:
+            continue  # never there while the robot was
+        track = scenario.track(index, end=end)
+        if not len(track):
+            continue
+        label = 'dynamic obstacle' if index == 0 else None
+        axes.plot(track[:, 1], track[:, 2], '-', color='tab:brown', lw=1.0, alpha=0.8)
+        for row, style in ((track[0], ':'), (track[-1], '-')):
+            axes.add_patch(Circle((row[1], row[2]), obstacle.radius, fill=False, ls=style,
+                                  edgecolor='tab:brown', lw=1.2, label=label))
+            label = None
+
+
 def _draw_paths(axes, data: MissionData) -> None:
+    _draw_replans(axes, data)
     if data.plan is not None and len(data.plan):
         axes.plot(data.plan[:, 0], data.plan[:, 1], '--', color='tab:orange', lw=1.5,
                   label='plan (/plan)')
@@ -74,6 +108,7 @@ def trajectory_figure(data: MissionData) -> Figure:
         axes.add_patch(Rectangle((left, bottom), right - left, top - bottom, fill=False,
                                  edgecolor='gray', lw=0.8))
         axes.plot([], [], 's', color='black', label='obstacle (/map)')
+    _draw_obstacles(axes, data)
     _draw_paths(axes, data)
     if len(data.odom_xy):
         axes.plot(data.odom_xy[:, 0], data.odom_xy[:, 1], '-', color='tab:blue', lw=1.8,
