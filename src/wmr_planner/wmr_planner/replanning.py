@@ -1,0 +1,198 @@
+"""When to replan, and on what: the obstacle layer over the static map and the route it blocks.
+
+The planner node's replanning core (issue 12; no rclpy). A :class:`Replanner` holds
+
+* the **obstacle layer** (:class:`wmr_planner.obstacle_layer.ObstacleLayer`) over the static
+  map's lethal cells, updated from every LaserScan at the robot's pose;
+* the **route** being driven (the waypoints the controller was last given) and its goal;
+* the **grid to plan on** now: the static map with the layer's cells as lethal, inflated by
+  the robot radius like the static cells (:meth:`planning_grid`, rebuilt only when the layer
+  changed), and the cells that inflation blocks beyond the static map's own blocked cells
+  (what can block a route planned on the static map);
+* the **decision** (:meth:`decide`): replan when what the layer knows blocks the rest of the
+  route (``'blocked'``, as Nav2's ``PathExpiringTimer``/``IsPathValid`` condition does) or
+  every ``period`` [s] of sim time (``'period'``, Nav2's ``RateController`` around
+  ``ComputePathToPose``; 0 = only when blocked). A blocked route is replanned only once per
+  change of the layer: a replan that cannot get round the obstacle (no path) does not
+  retry on every scan, it waits for the layer to change or the period to pass.
+
+The route check walks the rest of the route from the robot's nearest point on it, sampling
+each segment every quarter cell, and reports the distance along it to the first sample in a
+newly blocked cell (open cells, as the planner's cell-centre paths see them). Only cells the
+layer blocks are checked: a route planned on the static map already keeps clear of it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from wmr_planner.grid import OCCUPIED, OccupancyGrid, PlanningGrid
+from wmr_planner.obstacle_layer import LayerUpdate, ObstacleLayer, ObstacleLayerParams
+
+__all__ = ['BLOCKED', 'PERIOD', 'Replanner', 'RouteBlock', 'nearest_on_route']
+
+BLOCKED = 'blocked'
+PERIOD = 'period'
+SAMPLES_PER_CELL = 4
+
+
+@dataclass(frozen=True)
+class RouteBlock:
+    """Where the rest of the route first enters a cell the layer blocks."""
+
+    distance: float  # [m] along the route from the robot's nearest point on it
+    point: tuple[float, float]  # [m] that sample
+    cell: tuple[int, int]  # (ix, iy)
+
+
+def nearest_on_route(route: np.ndarray, position: tuple[float, float]) -> tuple[int, np.ndarray]:
+    """(segment index k, point) of the point of ``route`` (n, 2) nearest ``position``: the
+    point lies on segment k -> k + 1 (k = 0 for a single point)."""
+    route = np.asarray(route, dtype=float).reshape(-1, 2)
+    p = np.asarray(position, dtype=float)
+    if len(route) == 1:
+        return 0, route[0].copy()
+    a, b = route[:-1], route[1:]
+    ab = b - a
+    squared = np.einsum('ij,ij->i', ab, ab)
+    t = np.clip(np.einsum('ij,ij->i', p - a, ab) / np.where(squared > 0, squared, 1.0), 0, 1)
+    nearest = a + t[:, None] * ab
+    k = int(np.argmin(np.einsum('ij,ij->i', nearest - p, nearest - p)))
+    return k, nearest[k]
+
+
+class Replanner:
+    """The obstacle layer, the route and the replanning decision of one planner.
+
+    Args:
+        static: the static map (the planner's own, un-inflated).
+        robot_radius: [m] the planner's inflation radius (``robot_radius``).
+        occupied_threshold, allow_unknown: as the planner's grid.
+        layer: the obstacle layer's parameters (None: its defaults).
+        period: [s] sim time between periodic replans; 0 = only when the route is blocked.
+    """
+
+    def __init__(self, static: OccupancyGrid, robot_radius: float,
+                 occupied_threshold: int = 65, allow_unknown: bool = False,
+                 layer: ObstacleLayerParams | None = None,
+                 period: float = 1.0) -> None:
+        if not (math.isfinite(period) and period >= 0.0):
+            raise ValueError(f'period must be a finite number >= 0 s, got {period}')
+        self.static = static
+        self.robot_radius = float(robot_radius)
+        self.occupied_threshold = occupied_threshold
+        self.allow_unknown = allow_unknown
+        self.period = float(period)
+        self._static_grid = PlanningGrid(static, robot_radius, occupied_threshold, allow_unknown)
+        self.layer = ObstacleLayer(self._static_grid.lethal, static.resolution, static.origin,
+                                   layer or ObstacleLayerParams())
+        self._grid: PlanningGrid | None = self._static_grid
+        self._new_blocked = np.zeros_like(self._static_grid.blocked)
+        self.route: np.ndarray | None = None
+        self.last_plan_time: float | None = None
+        self.changed_since_plan = False
+        self.scans = 0
+
+    # ------------------------------------------------------------------ inputs
+    def set_route(self, points: np.ndarray | None, now: float | None = None) -> None:
+        """The route being driven ((n, 2) [m]; None or empty: none, nothing to replan)."""
+        points = None if points is None else np.asarray(points, dtype=float).reshape(-1, 2)
+        self.route = points if points is not None and len(points) else None
+        if now is not None:
+            self.last_plan_time = now
+
+    def planned(self, now: float) -> None:
+        """A plan was made now (successful or not): the period and the layer's news restart."""
+        self.last_plan_time = now
+        self.changed_since_plan = False
+
+    def scan(self, pose: tuple[float, float, float], ranges: np.ndarray, angle_min: float,
+             angle_increment: float, range_min: float, range_max: float) -> LayerUpdate:
+        """Update the layer with one LaserScan taken at ``pose`` (see ObstacleLayer.update)."""
+        update = self.layer.update(pose, ranges, angle_min, angle_increment, range_min,
+                                   range_max)
+        self.scans += 1
+        if update.changed is not None:
+            self._grid = None
+            self.changed_since_plan = True
+        return update
+
+    def reset(self) -> None:
+        """Forget the layer (e.g. sim time went back)."""
+        self.layer.reset()
+        self._grid = self._static_grid
+        self._new_blocked = np.zeros_like(self._static_grid.blocked)
+        self.changed_since_plan = False
+        self.last_plan_time = None
+
+    # ------------------------------------------------------------------ grids
+    def occupancy(self) -> OccupancyGrid:
+        """The static map with the layer's cells set to OCCUPIED."""
+        overlay = self.layer.overlay
+        data = np.where(overlay, np.int8(OCCUPIED), self.static.data).astype(np.int8)
+        return OccupancyGrid(data, self.static.resolution, self.static.origin)
+
+    def planning_grid(self) -> PlanningGrid:
+        """The grid to plan on now: static and layer, inflated alike (cached until the layer
+        changes; the static map's own grid while the layer is empty)."""
+        if self._grid is None:
+            if not self.layer.overlay.any():
+                self._grid = self._static_grid
+            else:
+                self._grid = PlanningGrid(self.occupancy(), self.robot_radius,
+                                          self.occupied_threshold, self.allow_unknown)
+            self._new_blocked = self._grid.blocked & ~self._static_grid.blocked
+        return self._grid
+
+    @property
+    def newly_blocked(self) -> np.ndarray:
+        """(height, width) bool: cells blocked now that the static map's grid leaves free."""
+        self.planning_grid()
+        return self._new_blocked
+
+    # ------------------------------------------------------------------ decisions
+    def route_block(self, position: tuple[float, float]) -> RouteBlock | None:
+        """Where the rest of the route (from the robot's nearest point on it) first enters a
+        cell the layer blocks, or None."""
+        if self.route is None:
+            return None
+        blocked = self.newly_blocked
+        if not blocked.any():
+            return None
+        k, here = nearest_on_route(self.route, position)
+        points = np.vstack([here, self.route[k + 1:]])
+        resolution = self.static.resolution
+        ox, oy = self.static.origin
+        height, width = blocked.shape
+        travelled = 0.0
+        for a, b in zip(points[:-1], points[1:]):
+            length = float(np.hypot(*(b - a)))
+            steps = max(1, math.ceil(length / resolution * SAMPLES_PER_CELL))
+            s = np.linspace(0.0, 1.0, steps + 1)
+            samples = a + s[:, None] * (b - a)
+            ix = np.floor((samples[:, 0] - ox) / resolution).astype(np.int64)
+            iy = np.floor((samples[:, 1] - oy) / resolution).astype(np.int64)
+            inside = (ix >= 0) & (ix < width) & (iy >= 0) & (iy < height)
+            hits = np.flatnonzero(inside & blocked[np.clip(iy, 0, height - 1),
+                                                   np.clip(ix, 0, width - 1)])
+            if len(hits):
+                j = int(hits[0])
+                return RouteBlock(travelled + s[j] * length,
+                                  (float(samples[j, 0]), float(samples[j, 1])),
+                                  (int(ix[j]), int(iy[j])))
+            travelled += length
+        return None
+
+    def decide(self, now: float, position: tuple[float, float]) -> str | None:
+        """Why to replan now (BLOCKED, PERIOD), or None. Nothing without a route."""
+        if self.route is None:
+            return None
+        if self.changed_since_plan and self.route_block(position) is not None:
+            return BLOCKED
+        if self.period > 0.0 and (self.last_plan_time is None
+                                  or now - self.last_plan_time >= self.period):
+            return PERIOD
+        return None

@@ -1,0 +1,125 @@
+"""wmr_planner.replanning: the layer over the static map, the blocked-route check, the decision.
+
+Scans are cast here in closed form (a disc in front of the robot in an empty room: the
+ray-circle intersection), not with the world's LiDAR; blocked cells are checked against
+the inflation written out here (cell centres within the robot radius of a marked cell).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wmr_planner.grid import OccupancyGrid
+from wmr_planner.obstacle_layer import ObstacleLayerParams
+from wmr_planner.replanning import BLOCKED, PERIOD, Replanner, nearest_on_route
+
+pytestmark = pytest.mark.unit
+
+RESOLUTION = 0.5
+ANGLES = -math.pi + np.arange(360) * 2 * math.pi / 360
+
+
+def room() -> OccupancyGrid:
+    data = np.zeros((20, 40), dtype=np.int8)  # 20 m x 10 m
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return OccupancyGrid(data, RESOLUTION, (0.0, 0.0))
+
+
+def disc_scan(pose, disc, range_max=10.0):
+    """Ranges to one disc only (inf where a beam misses it: the room is beyond range)."""
+    x, y, theta = pose
+    out = np.full(len(ANGLES), np.inf)
+    for k, angle in enumerate(ANGLES):
+        dx, dy = math.cos(theta + angle), math.sin(theta + angle)
+        fx, fy = x - disc[0], y - disc[1]
+        b = fx * dx + fy * dy
+        c = fx * fx + fy * fy - disc[2] ** 2
+        if b * b - c >= 0 and -b - math.sqrt(b * b - c) >= 0:
+            t = -b - math.sqrt(b * b - c)
+            if t <= range_max:
+                out[k] = t
+    return out
+
+
+def scan(replanner, pose, disc):
+    step = 2 * math.pi / 360
+    return replanner.scan(pose, disc_scan(pose, disc), -math.pi, step, 0.12, 10.0)
+
+
+LAYER = ObstacleLayerParams(obstacle_max_range=8.0, raytrace_max_range=9.0)
+ROUTE = np.array([[2.0, 5.0], [18.0, 5.0]])
+
+
+def test_nearest_point_on_a_route() -> None:
+    route = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]])
+    assert nearest_on_route(route, (1.0, 1.0)) == (0, pytest.approx([1.0, 0.0]))
+    k, point = nearest_on_route(route, (5.0, 3.0))
+    assert k == 1 and point == pytest.approx([4.0, 3.0])
+
+
+def test_a_disc_seen_on_the_route_blocks_it_and_is_inflated_like_static_cells() -> None:
+    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=0.0)
+    replanner.set_route(ROUTE, now=0.0)
+    assert replanner.decide(0.1, (2.0, 5.0)) is None  # nothing seen, no period
+    update = scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))
+    assert update.changed is not None
+    marked = np.argwhere(replanner.layer.overlay)
+    # the echoes come off the disc's near side: x in [7.4, 8]
+    xs = (marked[:, 1] + 0.5) * RESOLUTION
+    assert xs.min() >= 7.0 and xs.max() <= 8.5
+    # inflation: every free cell whose centre is within 0.6 m of a marked cell is blocked
+    grid = replanner.planning_grid()
+    iy, ix = np.mgrid[0:20, 0:40]
+    cx, cy = (ix + 0.5) * RESOLUTION, (iy + 0.5) * RESOLUTION
+    near = np.zeros_like(grid.blocked)
+    for my, mx in marked:
+        x0, y0 = mx * RESOLUTION, my * RESOLUTION
+        dx = np.maximum(np.maximum(x0 - cx, cx - x0 - RESOLUTION), 0.0)
+        dy = np.maximum(np.maximum(y0 - cy, cy - y0 - RESOLUTION), 0.0)
+        near |= np.hypot(dx, dy) <= 0.6 + 1e-9
+    static = replanner._static_grid.blocked
+    assert (replanner.newly_blocked == (near & ~static)).all()
+    block = replanner.route_block((2.0, 5.0))
+    assert block is not None and 4.5 <= block.distance <= 5.4  # 6.4..7.4 m minus 2 m
+    assert replanner.decide(0.2, (2.0, 5.0)) == BLOCKED
+    replanner.planned(0.2)
+    # the same layer again: no retry on every scan while nothing changed
+    assert replanner.decide(0.3, (2.0, 5.0)) is None
+
+
+def test_the_route_past_the_robot_does_not_count() -> None:
+    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=0.0)
+    replanner.set_route(ROUTE, now=0.0)
+    scan(replanner, (12.0, 5.0, 0.0), (10.0, 5.0, 0.6))  # seen behind a robot at 12 m
+    assert replanner.route_block((12.0, 5.0)) is None
+    assert replanner.route_block((3.0, 5.0)) is not None
+
+
+def test_a_vanished_obstacle_is_cleared_and_unblocks() -> None:
+    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=0.0)
+    replanner.set_route(ROUTE, now=0.0)
+    scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))
+    assert replanner.route_block((2.0, 5.0)) is not None
+    # gone: every beam returns nothing within range and clears its reach
+    step = 2 * math.pi / 360
+    update = replanner.scan((2.0, 5.0, 0.0), np.full(360, np.inf), -math.pi, step, 0.12, 10.0)
+    assert update.changed is not None and not replanner.layer.overlay.any()
+    assert replanner.planning_grid() is replanner._static_grid
+    assert replanner.route_block((2.0, 5.0)) is None
+
+
+def test_the_period_replans_without_a_block_and_nothing_without_a_route() -> None:
+    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=1.0)
+    assert replanner.decide(5.0, (2.0, 5.0)) is None  # no route
+    replanner.set_route(ROUTE, now=0.0)
+    assert replanner.decide(0.99, (2.0, 5.0)) is None
+    assert replanner.decide(1.0, (2.0, 5.0)) == PERIOD
+    replanner.planned(1.0)
+    assert replanner.decide(1.5, (2.0, 5.0)) is None
+    replanner.set_route(None)
+    assert replanner.decide(9.0, (2.0, 5.0)) is None
+    with pytest.raises(ValueError, match='period'):
+        Replanner(room(), 0.6, period=-1.0)
