@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WheelSpeeds.msg"
   "msg/ControllerState.msg"
   "msg/Contact.msg"
+  "msg/ReplanEvent.msg"
   "srv/PlanPath.srv"
   "action/NavigateToPose.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs
