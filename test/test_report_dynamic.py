@@ -18,7 +18,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from wmr_sim.bag import BagWriter
-from wmr_sim.report import read_mission, write_report
+from wmr_sim.report import dynamic_clearance, dynamic_summary, read_mission, write_report
 from wmr_sim.report_plots import trajectory_figure
 from wmr_sim.scenario import ScenarioError, load_scenario
 
@@ -125,3 +125,42 @@ def test_the_script_refuses_a_bad_scenario_in_one_line(tmp_path, capsys) -> None
     error = capsys.readouterr().err
     assert error.startswith('report: error: ') and error.count('\n') == 1
     assert 'bad.yaml' in error
+
+
+def test_the_dynamic_clearance_is_the_independent_checkers(tmp_path) -> None:
+    from support.dynamic_truth import clearances
+
+    data = read_mission(write_replanned_run(tmp_path / 'bag'))
+    (tmp_path / 'scenario.yaml').write_text(SCENARIO)
+    data.scenario = load_scenario(tmp_path / 'scenario.yaml')
+    truth = clearances(data.odom_t, data.odom_xy, tmp_path / 'scenario.yaml')
+    assert dynamic_clearance(data) == pytest.approx(truth.dynamic_min, abs=1e-12)
+    # by hand: the robot at (1.5 t, 0) meets obstacle 0 at (5, t - 4) for t in [1, 5]:
+    # nearest at t = 3.4 or so, below 1 m; obstacle 2 (8, -1) until 2 s is farther
+    assert 0.0 < truth.dynamic_min < 1.0
+    summary = dynamic_summary(data)
+    assert summary['collisions'] == 0 and summary['replans'] == 0
+    assert summary['replanning_time'] is None and summary['stops'] is None
+
+
+def test_contacts_and_replans_are_counted_from_the_bag(tmp_path) -> None:
+    from wmr_msgs.msg import Contact, ReplanEvent
+
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/world/contacts', 'wmr_msgs/msg/Contact')
+    writer.add_topic('/planner/replans', 'wmr_msgs/msg/ReplanEvent')
+    contact = Contact(kind=Contact.DYNAMIC, obstacle=2, count=1)
+    contact.header.stamp.sec = 3
+    writer.write('/world/contacts', serialize_message(contact), EPOCH + 3 * 10**9)
+    for k, (reason, ok, seconds) in enumerate([('blocked', True, 0.02), ('period', True, 0.01),
+                                               ('blocked', False, 0.5), ('period', True, 0.04)]):
+        event = ReplanEvent(reason=reason, succeeded=ok, planning_time=seconds)
+        event.header.stamp.sec = k + 1
+        writer.write('/planner/replans', serialize_message(event), EPOCH + (k + 1) * 10**9)
+    writer.close()
+    summary = dynamic_summary(read_mission(tmp_path / 'bag'))
+    assert summary['collisions'] == 1
+    assert summary['contacts'] == [{'time': 3.0, 'kind': 'dynamic', 'obstacle': 2}]
+    assert (summary['replans'], summary['replan_attempts']) == (3, 4)
+    assert summary['replan_reasons'] == {'blocked': 2, 'period': 2}
+    assert summary['replanning_time'] == pytest.approx({'median': 0.02, 'max': 0.04})

@@ -57,6 +57,11 @@ class MissionData:
     plans: list[tuple[float, np.ndarray]] = field(default_factory=list)  # /plan
     waypoint_paths: list[tuple[float, np.ndarray]] = field(default_factory=list)  # /waypoints
     scenario: Any = None  # the run's wmr_sim.scenario.Scenario (dynamic obstacles), or None
+    # /world/contacts: (stamp [s], kind 'static' | 'dynamic', scenario index or -1)
+    contacts: list[tuple[float, str, int]] = field(default_factory=list)
+    # /planner/replans: (stamp [s], reason, succeeded, planning_time [s])
+    replan_events: list[tuple[float, str, bool, float]] = field(default_factory=list)
+    monitor_stops: int | None = None  # the controller's collision-monitor stops, last state
     goal: tuple[float, float] | None = None  # [m]
     goal_t: float | None = None  # [s] first /goal_pose
     occupancy: OccupancyMap | None = None

@@ -17,6 +17,14 @@ mission's time series and computes:
 * the controller's own ``distance_error`` [m] and ``heading_error`` [rad] statistics;
 * ``recovered``: what was read from a truncated bag (recorder killed), null for a complete one.
 
+With a scenario (a dynamic run, issue 12) the summary also has ``collisions`` (the
+``/world/contacts`` the world published, each in ``contacts``), ``replans`` (successful
+``/planner/replans``), ``replan_attempts``, ``replan_reasons``, ``replanning_time`` {median,
+max} [s], ``stops`` (the controller's collision-monitor stops) and ``min_clearance_dynamic``
+[m]: the least distance from an ``/odom`` position to the edge of a scenario obstacle live at
+its stamp, beside ``min_clearance`` (the same measure for the static map). Static runs'
+summaries are unchanged.
+
 Malformed messages (an ``/odom`` pose that is not finite, a grid whose resolution is not a
 positive number) are skipped and named in ``warnings``; a statistic that is still not finite is
 written as null, so summary.json is always valid JSON.
@@ -50,6 +58,8 @@ __all__ = [
     'clearances',
     'error_statistics',
     'summarize',
+    'dynamic_summary',
+    'dynamic_clearance',
     'write_report',
 ]
 
@@ -64,6 +74,8 @@ EXPECTED_TYPES = {
     '/wheel_speeds': 'wmr_msgs/msg/WheelSpeeds',
     '/goal_pose': 'geometry_msgs/msg/PoseStamped',
     '/clock': 'rosgraph_msgs/msg/Clock',
+    '/world/contacts': 'wmr_msgs/msg/Contact',
+    '/planner/replans': 'wmr_msgs/msg/ReplanEvent',
 }
 
 
@@ -258,6 +270,11 @@ def read_mission(bag_path: str | os.PathLike[str]) -> MissionData:
         data.waypoint_count = np.array([s.waypoint_count for _, s in states], dtype=int)
         data.goal_reached = np.array([s.goal_reached for _, s in states], dtype=bool)
         data.law = states[-1][1].law or None
+        if hasattr(states[-1][1], 'monitor_stops'):
+            data.monitor_stops = int(states[-1][1].monitor_stops)
+    data.contacts = [(when(m, v), v.kind, int(v.obstacle)) for m, v in decoded('/world/contacts')]
+    data.replan_events = [(when(m, v), v.reason, bool(v.succeeded), float(v.planning_time))
+                          for m, v in decoded('/planner/replans')]
     for topic, t_attribute, v_attribute in (('/wheel_cmd', 'command_t', 'command'),
                                             ('/wheel_speeds', 'speed_t', 'speed')):
         series = [(when(m, v), v.left, v.right) for m, v in decoded(topic)]
@@ -353,6 +370,46 @@ def summarize(data: MissionData) -> dict[str, Any]:
     })
 
 
+def dynamic_clearance(data: MissionData) -> float | None:
+    """[m] the least distance from a recorded /odom position to the edge of a scenario
+    obstacle live at its stamp (negative inside one); None without odom or obstacles."""
+    scenario = data.scenario
+    if scenario is None or not len(scenario) or not len(data.odom_t):
+        return None
+    best = math.inf
+    for start in range(0, len(data.odom_t), 4096):  # (m, n, 2) in slices: bounded memory
+        times = data.odom_t[start:start + 4096]
+        centres = scenario.centres(times)
+        live = scenario.live(times)
+        gaps = np.linalg.norm(centres - data.odom_xy[start:start + 4096, None, :], axis=2) \
+            - scenario.radii[None, :]
+        if live.any():
+            best = min(best, float(np.min(gaps[live])))
+    return best if math.isfinite(best) else None
+
+
+def dynamic_summary(data: MissionData) -> dict[str, Any]:
+    """The summary's dynamic-environment entries (issue 12): ``collisions`` (contacts the
+    world detected, /world/contacts), ``replans`` (plans the planner's replanning sent),
+    ``replan_attempts``, ``replanning_time`` {median, max} [s] of the successful replans,
+    ``stops`` (collision-monitor stops, the controller's last state) and
+    ``min_clearance_dynamic`` [m] (recorded /odom against the scenario's obstacles)."""
+    times = [event[3] for event in data.replan_events if event[2]]
+    return {
+        'collisions': len(data.contacts),
+        'contacts': [{'time': t, 'kind': kind, 'obstacle': obstacle}
+                     for t, kind, obstacle in data.contacts],
+        'replans': len(times),
+        'replan_attempts': len(data.replan_events),
+        'replan_reasons': {reason: sum(1 for e in data.replan_events if e[1] == reason)
+                           for reason in sorted({e[1] for e in data.replan_events})},
+        'replanning_time': {'median': float(np.median(times)), 'max': float(np.max(times))}
+        if times else None,
+        'stops': data.monitor_stops,
+        'min_clearance_dynamic': dynamic_clearance(data),
+    }
+
+
 def write_report(bag_path: str | os.PathLike[str],
                  out_dir: str | os.PathLike[str] | None = None,
                  scenario: str | os.PathLike[str] | None = None) -> dict[str, Any]:
@@ -380,6 +437,8 @@ def write_report(bag_path: str | os.PathLike[str],
     except OSError as error:
         raise ReportError(f'cannot create the report directory {out}: {error}') from error
     summary = summarize(data)
+    if data.scenario is not None:  # a dynamic run: static runs' summaries are unchanged
+        summary.update(_json_values(dynamic_summary(data)))
     summary['plots'] = [p.name for p in write_plots(data, out)]
     try:
         (out / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False) + '\n',
