@@ -119,6 +119,7 @@ def test_the_period_replans_without_a_block_and_nothing_without_a_route() -> Non
     assert replanner.decide(1.0, (2.0, 5.0)) == PERIOD
     replanner.planned(1.0)
     assert replanner.decide(1.5, (2.0, 5.0)) is None
+    assert replanner.decide(9.0, (17.6, 5.0)) is None  # arriving: within 0.5 m of the goal
     replanner.set_route(None)
     assert replanner.decide(9.0, (2.0, 5.0)) is None
     with pytest.raises(ValueError, match='period'):

@@ -25,18 +25,33 @@ layer blocks are checked: a route planned on the static map already keeps clear 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from wmr_planner.grid import OCCUPIED, OccupancyGrid, PlanningGrid
 from wmr_planner.obstacle_layer import LayerUpdate, ObstacleLayer, ObstacleLayerParams
 
-__all__ = ['BLOCKED', 'PERIOD', 'Replanner', 'RouteBlock', 'nearest_on_route']
+__all__ = ['BLOCKED', 'DEFAULT_LAYER', 'PERIOD', 'ReplanConfig', 'Replanner', 'RouteBlock',
+           'nearest_on_route']
 
 BLOCKED = 'blocked'
 PERIOD = 'period'
 SAMPLES_PER_CELL = 4
+# Nav2's 2.5 m marking range is 0.42 s of driving at the thesis robot's 6 m/s: the planner
+# marks to 6 m (1 s) and clears to 8 m; the LiDAR bench shows the cost barely changes.
+DEFAULT_LAYER = ObstacleLayerParams(obstacle_max_range=6.0, raytrace_max_range=8.0)
+
+
+@dataclass(frozen=True)
+class ReplanConfig:
+    """The planner's replanning parameters (``replan_period``, ``replan_warm_start``,
+    ``replan_goal_tolerance``, ``obstacle_layer.*``)."""
+
+    period: float = 1.0  # [s] sim time between periodic replans; 0 = only when blocked
+    warm_start: bool = True  # each replan's colony starts from the previous one's pheromone
+    goal_tolerance: float = 0.5  # [m] no replanning this close to the goal
+    layer: ObstacleLayerParams = field(default_factory=lambda: DEFAULT_LAYER)
 
 
 @dataclass(frozen=True)
@@ -73,12 +88,13 @@ class Replanner:
         occupied_threshold, allow_unknown: as the planner's grid.
         layer: the obstacle layer's parameters (None: its defaults).
         period: [s] sim time between periodic replans; 0 = only when the route is blocked.
+        goal_tolerance: [m] no replanning with the robot this close to the route's goal.
     """
 
     def __init__(self, static: OccupancyGrid, robot_radius: float,
                  occupied_threshold: int = 65, allow_unknown: bool = False,
                  layer: ObstacleLayerParams | None = None,
-                 period: float = 1.0) -> None:
+                 period: float = 1.0, goal_tolerance: float = 0.5) -> None:
         if not (math.isfinite(period) and period >= 0.0):
             raise ValueError(f'period must be a finite number >= 0 s, got {period}')
         self.static = static
@@ -86,6 +102,7 @@ class Replanner:
         self.occupied_threshold = occupied_threshold
         self.allow_unknown = allow_unknown
         self.period = float(period)
+        self.goal_tolerance = float(goal_tolerance)
         self._static_grid = PlanningGrid(static, robot_radius, occupied_threshold, allow_unknown)
         self.layer = ObstacleLayer(self._static_grid.lethal, static.resolution, static.origin,
                                    layer or ObstacleLayerParams())
@@ -187,8 +204,11 @@ class Replanner:
         return None
 
     def decide(self, now: float, position: tuple[float, float]) -> str | None:
-        """Why to replan now (BLOCKED, PERIOD), or None. Nothing without a route."""
+        """Why to replan now (BLOCKED, PERIOD), or None. Nothing without a route, nor with
+        the robot within ``goal_tolerance`` of its goal (it is arriving)."""
         if self.route is None:
+            return None
+        if math.dist(position, self.route[-1]) <= self.goal_tolerance:
             return None
         if self.changed_since_plan and self.route_block(position) is not None:
             return BLOCKED

@@ -1,0 +1,217 @@
+"""The planner node's sensing and replanning (issue 12): scan in, obstacle layer and new plans out.
+
+:class:`Replanning` is the thin rclpy side of :class:`wmr_planner.replanning.Replanner`,
+owned by the planner node (``PlannerNode.replanning``):
+
+- ``scan`` (sensor_msgs/LaserScan, the world's, frame ``base_link`` at the centre of the
+  robot) updates the obstacle layer at the robot's pose *at the scan's stamp*, taken from the
+  ``odom`` it keeps by stamp (``map`` and ``odom`` coincide in the simulator, so the odometry
+  pose is the map pose; a scan with no odometry at or shortly before its stamp is skipped);
+- the layer is published on ``planner/obstacle_layer`` (nav_msgs/OccupancyGrid with the
+  static map's geometry: 100 where a scan marked a cell, 0 elsewhere) whenever it changes;
+  ``map`` stays the static map;
+- ``waypoints`` (from anyone: the navigator, or this node) is the route being driven, its
+  last pose the goal; an empty one means nothing is driven and nothing is replanned;
+- after each scan, when the route is blocked by the layer (once per change of the layer) or
+  ``replan_period`` of sim time has passed, it replans from the robot's pose to the route's
+  goal on the static map plus the layer, inflated alike, with the node's default planner,
+  the colony warm-started from the previous replan's pheromone (``replan_warm_start``), and
+  sends the plan on ``waypoints`` and ``plan``. Every attempt is published on
+  ``planner/replans`` (wmr_msgs/ReplanEvent: reason, success, planning time, counts); a
+  failed one (e.g. no path while an obstacle closes the only way) keeps the current route,
+  and the controller's collision monitor holds the robot.
+
+Nothing happens until a scan arrives: without one the planner behaves exactly as before.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
+from nav_msgs.msg import Odometry, Path
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import LaserScan
+
+from wmr_common.geometry import yaw_of
+from wmr_common.stamps import NS, stamp_ns, to_time
+from wmr_msgs.msg import ReplanEvent
+from wmr_planner.errors import PlannerError
+from wmr_planner.planning import plan_path, prepare
+from wmr_planner.replanning import BLOCKED, ReplanConfig, Replanner
+from wmr_planner.result import Budget
+
+__all__ = ['Replanning']
+
+ODOM_KEPT = 200  # odometry poses kept by stamp (2 s at the mission's 100 Hz)
+ODOM_LAG = 100_000_000  # [ns] a scan uses the latest odometry at most this much older
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ROUTES = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class Replanning:
+    """Scan, odometry and route in; obstacle layer, replans and their events out."""
+
+    def __init__(self, node: Any, config: ReplanConfig) -> None:
+        from wmr_planner import planner_node as messages  # its message helpers (no cycle:
+        # the node module is loaded by the time it builds this)
+
+        self.node = node
+        self.messages = messages
+        self.config = config
+        self.lock = threading.Lock()
+        self.replanner: Replanner | None = None
+        self.grid_key: Any = None
+        self.poses: OrderedDict[int, tuple[float, float, float]] = OrderedDict()
+        self.goal_orientation = None
+        self.sent: set[int] = set()  # stamps of the routes this node sent (not news to it)
+        self.trail = None
+        self.attempts = 0
+        self.replans = 0
+        group = MutuallyExclusiveCallbackGroup()  # scans and routes in order, one at a time
+        self.layer_publisher = node.create_publisher(OccupancyGridMsg, 'planner/obstacle_layer',
+                                                     LATCHED)
+        self.events_publisher = node.create_publisher(ReplanEvent, 'planner/replans',
+                                                      QoSProfile(depth=100))
+        node.create_subscription(Odometry, 'odom', self.odom_callback, QoSProfile(depth=50),
+                                 callback_group=MutuallyExclusiveCallbackGroup())
+        node.create_subscription(LaserScan, 'scan', self.scan_callback, QoSProfile(depth=5),
+                                 callback_group=group)
+        node.create_subscription(Path, 'waypoints', self.route_callback, ROUTES,
+                                 callback_group=group)
+
+    # ------------------------------------------------------------------ inputs
+    def odom_callback(self, message: Odometry) -> None:
+        pose = message.pose.pose
+        values = (pose.position.x, pose.position.y, yaw_of(pose.orientation))
+        if not all(math.isfinite(v) for v in values):
+            return
+        with self.lock:
+            self.poses[stamp_ns(message.header.stamp)] = values
+            while len(self.poses) > ODOM_KEPT:
+                self.poses.popitem(last=False)
+
+    def pose_at(self, stamp: int) -> tuple[float, float, float] | None:
+        """The odometry pose at ``stamp`` [ns], or the latest one at most ODOM_LAG before."""
+        with self.lock:
+            pose = self.poses.get(stamp)
+            if pose is not None:
+                return pose
+            earlier = [t for t in self.poses if stamp - ODOM_LAG <= t <= stamp]
+            return self.poses[max(earlier)] if earlier else None
+
+    def route_callback(self, message: Path) -> None:
+        stamp = stamp_ns(message.header.stamp)
+        if stamp in self.sent:
+            return  # our own replan, already in force
+        points = np.array([[p.pose.position.x, p.pose.position.y] for p in message.poses],
+                          dtype=float).reshape(-1, 2)
+        replanner = self.layer_for_map()
+        self.goal_orientation = message.poses[-1].pose.orientation if message.poses else None
+        self.trail = None  # a new goal: its own colony
+        if replanner is not None:
+            replanner.set_route(points if len(points) else None, stamp / NS)
+
+    def layer_for_map(self) -> Replanner | None:
+        """The replanner of the node's own map (a new one when the map changed)."""
+        prepared = self.node.own_map
+        if prepared is None:
+            return None
+        config = self.node.config
+        key = (id(prepared), config.robot_radius, config.occupied_threshold,
+               config.allow_unknown)
+        if self.replanner is None or key != self.grid_key:
+            grid = prepared.grid
+            self.replanner = Replanner(grid.occupancy, config.robot_radius,
+                                       config.occupied_threshold, config.allow_unknown,
+                                       self.config.layer, self.config.period,
+                                       self.config.goal_tolerance)
+            self.grid_key = key
+        return self.replanner
+
+    def scan_callback(self, message: LaserScan) -> None:
+        replanner = self.layer_for_map()
+        if replanner is None:
+            return
+        stamp = stamp_ns(message.header.stamp)
+        pose = self.pose_at(stamp)
+        if pose is None:
+            self.node.get_logger().warning('scan without odometry at its stamp; skipped',
+                                           throttle_duration_sec=5.0)
+            return
+        try:
+            update = replanner.scan(pose, np.asarray(message.ranges, dtype=float),
+                                    message.angle_min, message.angle_increment,
+                                    message.range_min, message.range_max)
+        except ValueError as error:
+            self.node.get_logger().warning(f'scan refused: {error}', throttle_duration_sec=5.0)
+            return
+        if update.changed is not None or replanner.scans == 1:
+            self.publish_layer(replanner, message.header.stamp)
+        reason = replanner.decide(stamp / NS, pose[:2])
+        if reason is not None:
+            self.replan(replanner, reason, pose, stamp)
+
+    # ------------------------------------------------------------------ outputs
+    def publish_layer(self, replanner: Replanner, stamp) -> None:
+        data = np.where(replanner.layer.overlay, 100, 0).astype(np.int8)
+        self.layer_publisher.publish(self.messages.occupancy_message(replanner.static, data,
+                                                                     stamp))
+
+    def replan(self, replanner: Replanner, reason: str, pose, stamp: int) -> None:
+        node, config = self.node, self.node.config
+        block = replanner.route_block(pose[:2]) if reason == BLOCKED else None
+        goal = tuple(replanner.route[-1])
+        planner = config.default_planner
+        warm = self.trail if self.config.warm_start and planner == 'aco' else None
+        self.attempts += 1
+        event = ReplanEvent(reason=reason, attempts=self.attempts, warm_start=warm is not None,
+                            blocked_distance=block.distance if block is not None else -1.0)
+        event.header.stamp = to_time(stamp)
+        event.header.frame_id = self.messages.MAP_FRAME
+        began = time.perf_counter()
+        try:
+            grid = replanner.planning_grid()
+            budget = Budget(config.max_planning_time, node.should_stop)
+            prepare(grid, config.aco, budget)
+            plan = plan_path(grid, pose[:2], goal, planner=planner,
+                             params=config.params_for(planner), seed=self.attempts,
+                             budget=budget, smooth_path=config.smooth,
+                             shortcut=config.shortcut, warm_start=warm)
+        except PlannerError as error:
+            replanner.planned(stamp / NS)
+            event.planning_time = time.perf_counter() - began
+            event.error = str(error)
+            event.replans = self.replans
+            self.events_publisher.publish(event)
+            node.get_logger().warning(f'replan ({reason}) failed, keeping the route: {error}',
+                                      throttle_duration_sec=2.0)
+            return
+        event.planning_time = time.perf_counter() - began
+        if plan.result.trail is not None:
+            self.trail = plan.result.trail
+        self.replans += 1
+        event.succeeded = True
+        event.length = plan.length
+        event.replans = self.replans
+        orientation = self.goal_orientation or self.messages.Quaternion(w=1.0)
+        path = self.messages.path_message(plan.points, orientation, to_time(stamp))
+        self.sent.add(stamp)
+        replanner.set_route(plan.points)
+        replanner.planned(stamp / NS)
+        node.plan_publisher.publish(path)
+        node.waypoints_publisher.publish(path)
+        self.events_publisher.publish(event)
+        node.get_logger().info(
+            f'replan {self.replans} ({reason}'
+            + (f', blocked {block.distance:.2f} m ahead' if block is not None else '')
+            + f'): {len(plan.points)} waypoints, {plan.length:.2f} m, '
+            f'{event.planning_time * 1e3:.1f} ms' + (' (warm start)' if warm else ''))
