@@ -22,6 +22,8 @@ README = (REPO_ROOT / 'README.md').read_text()
 WMR_INTERFACES = [
     ('wmr_msgs', 'msg', 'WheelSpeeds'),
     ('wmr_msgs', 'msg', 'ControllerState'),
+    ('wmr_msgs', 'msg', 'Contact'),
+    ('wmr_msgs', 'msg', 'ReplanEvent'),
     ('wmr_msgs', 'srv', 'PlanPath'),
     ('wmr_msgs', 'action', 'NavigateToPose'),
 ]
