@@ -88,6 +88,17 @@ class Replanning:
         node.create_subscription(Path, 'waypoints', self.route_callback, ROUTES,
                                  callback_group=group)
 
+    def configure(self, config: ReplanConfig) -> None:
+        """New replanning parameters: the period and tolerance at once; new layer parameters
+        start a new (empty) layer."""
+        with self.lock:
+            if config.layer != self.config.layer:
+                self.replanner = None
+            elif self.replanner is not None:
+                self.replanner.period = config.period
+                self.replanner.goal_tolerance = config.goal_tolerance
+            self.config = config
+
     # ------------------------------------------------------------------ inputs
     def odom_callback(self, message: Odometry) -> None:
         pose = message.pose.pose
