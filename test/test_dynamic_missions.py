@@ -92,8 +92,9 @@ def test_twenty_seeded_dynamic_scenarios_reached_and_never_touched(tmp_path) -> 
         lines.append(
             f"seed {run['seed']:2d}: exit {run['code']}, reached {summary.get('reached')}, "
             f"{run['final_distance']:.2f} m from the goal, static clearance "
-            f'{truth.static_min - ROBOT_RADIUS:+.3f} m, dynamic {truth.dynamic_min - ROBOT_RADIUS:+.3f}'
-            f" m (slack {truth.sampling_slack:.3f}), replans {summary.get('replans')}, stops "
+            f'{truth.static_min - ROBOT_RADIUS:+.3f} m, dynamic '
+            f'{truth.dynamic_min - ROBOT_RADIUS:+.3f} m (slack {truth.sampling_slack:.3f}), '
+            f"replans {summary.get('replans')}, stops "
             f"{summary.get('stops')}, world contacts {summary.get('collisions')}")
     report = '\n'.join(lines)
     print(report)

@@ -50,6 +50,19 @@ def scan(replanner, pose, disc):
 
 
 LAYER = ObstacleLayerParams(obstacle_max_range=8.0, raytrace_max_range=9.0)
+
+
+def to_marks(marked) -> np.ndarray:
+    """(20, 40) [m] distance from each cell centre to the nearest marked cell's square."""
+    iy, ix = np.mgrid[0:20, 0:40]
+    cx, cy = (ix + 0.5) * RESOLUTION, (iy + 0.5) * RESOLUTION
+    nearest = np.full(cx.shape, np.inf)
+    for my, mx in marked:
+        x0, y0 = mx * RESOLUTION, my * RESOLUTION
+        dx = np.maximum(np.maximum(x0 - cx, cx - x0 - RESOLUTION), 0.0)
+        dy = np.maximum(np.maximum(y0 - cy, cy - y0 - RESOLUTION), 0.0)
+        nearest = np.minimum(nearest, np.hypot(dx, dy))
+    return nearest
 ROUTE = np.array([[2.0, 5.0], [18.0, 5.0]])
 
 
@@ -61,7 +74,8 @@ def test_nearest_point_on_a_route() -> None:
 
 
 def test_a_disc_seen_on_the_route_blocks_it_and_is_inflated_like_static_cells() -> None:
-    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=0.0)
+    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=0.0,
+                          inflation_radius=0.6)
     replanner.set_route(ROUTE, now=0.0)
     assert replanner.decide(0.1, (2.0, 5.0)) is None  # nothing seen, no period
     update = scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))
@@ -70,24 +84,37 @@ def test_a_disc_seen_on_the_route_blocks_it_and_is_inflated_like_static_cells() 
     # the echoes come off the disc's near side: x in [7.4, 8]
     xs = (marked[:, 1] + 0.5) * RESOLUTION
     assert xs.min() >= 7.0 and xs.max() <= 8.5
-    # inflation: every free cell whose centre is within 0.6 m of a marked cell is blocked
-    grid = replanner.planning_grid()
-    iy, ix = np.mgrid[0:20, 0:40]
-    cx, cy = (ix + 0.5) * RESOLUTION, (iy + 0.5) * RESOLUTION
-    near = np.zeros_like(grid.blocked)
-    for my, mx in marked:
-        x0, y0 = mx * RESOLUTION, my * RESOLUTION
-        dx = np.maximum(np.maximum(x0 - cx, cx - x0 - RESOLUTION), 0.0)
-        dy = np.maximum(np.maximum(y0 - cy, cy - y0 - RESOLUTION), 0.0)
-        near |= np.hypot(dx, dy) <= 0.6 + 1e-9
+    # inflation: every free cell whose centre is closer than 0.6 m to a marked cell is blocked
     static = replanner._static_grid.blocked
-    assert (replanner.newly_blocked == (near & ~static)).all()
+    assert (replanner.newly_blocked == ((to_marks(marked) < 0.6 - 1e-9) & ~static)).all()
     block = replanner.route_block((2.0, 5.0))
     assert block is not None and 4.5 <= block.distance <= 5.4  # 6.4..7.4 m minus 2 m
     assert replanner.decide(0.2, (2.0, 5.0)) == BLOCKED
     replanner.planned(0.2)
     # the same layer again: no retry on every scan while nothing changed
     assert replanner.decide(0.3, (2.0, 5.0)) is None
+
+
+def test_the_layer_keeps_inflation_radius_clear_except_near_the_robot() -> None:
+    replanner = Replanner(room(), robot_radius=0.4, layer=LAYER, period=0.0,
+                          inflation_radius=1.0)
+    scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))
+    marked = np.argwhere(replanner.layer.overlay)
+    distance = to_marks(marked)
+    blocked = replanner.planning_grid().blocked
+    static = replanner._static_grid.blocked
+    # an inflation by 0.6 m, then by the robot's 0.4 m: at least the 1 m minus the half
+    # diagonal of a cell at which the first one decides, at most 1 m plus that
+    assert blocked[(distance < 1.0 - 0.5 * math.sqrt(2) * RESOLUTION) & ~static].all()
+    assert not blocked[(distance >= 1.0 + 0.5 * math.sqrt(2) * RESOLUTION) & ~static].any()
+    assert blocked[distance < 0.4 - 1e-9].all()
+    # a robot standing 0.7 m from the marks: only its radius applies around it, so its own
+    # cell is free to plan from; the marks themselves still block
+    robot = (6.3, 5.25)
+    near = replanner.planning_grid(robot)
+    cell = (int(robot[0] / RESOLUTION), int(robot[1] / RESOLUTION))
+    assert blocked[cell[1], cell[0]] and not near.blocked[cell[1], cell[0]]
+    assert near.blocked[distance < 0.4 - 1e-9].all()
 
 
 def test_the_route_past_the_robot_does_not_count() -> None:

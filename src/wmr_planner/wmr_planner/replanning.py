@@ -6,9 +6,17 @@ The planner node's replanning core (issue 12; no rclpy). A :class:`Replanner` ho
   map's lethal cells, updated from every LaserScan at the robot's pose;
 * the **route** being driven (the waypoints the controller was last given) and its goal;
 * the **grid to plan on** now: the static map with the layer's cells as lethal, inflated by
-  the robot radius like the static cells (:meth:`planning_grid`, rebuilt only when the layer
-  changed), and the cells that inflation blocks beyond the static map's own blocked cells
-  (what can block a route planned on the static map);
+  the same inflation as the static cells (``wmr_planner.grid.inflate``) but to
+  ``inflation_radius`` instead of the robot radius (:meth:`planning_grid`, rebuilt only when
+  the layer changed), and the cells that inflation blocks beyond the static map's own blocked
+  cells (what can block a route planned on the static map). A static cell is the obstacle
+  itself; a marked cell only holds an echo off an obstacle's near side, which may lie
+  anywhere in the cell and move on: a path that keeps the robot radius from the marked
+  square can still pass within a few centimetres of the obstacle (a smoothed path runs along
+  the corners of free cells), so the layer keeps the robot's disc plus a cell clear
+  (``inflation_radius``, 0.9 m by default on 0.5 m cells). Near the robot (within
+  ``inflation_radius``) only the robot radius applies, so that the robot can plan away from
+  an obstacle that came close;
 * the **decision** (:meth:`decide`): replan when what the layer knows blocks the rest of the
   route (``'blocked'``, as Nav2's ``PathExpiringTimer``/``IsPathValid`` condition does) or
   every ``period`` [s] of sim time (``'period'``, Nav2's ``RateController`` around
@@ -29,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wmr_planner.grid import OCCUPIED, OccupancyGrid, PlanningGrid
+from wmr_planner.grid import OCCUPIED, OccupancyGrid, PlanningGrid, inflate
 from wmr_planner.obstacle_layer import LayerUpdate, ObstacleLayer, ObstacleLayerParams
 
 __all__ = ['BLOCKED', 'DEFAULT_LAYER', 'PERIOD', 'ReplanConfig', 'Replanner', 'RouteBlock',
@@ -51,6 +59,7 @@ class ReplanConfig:
     period: float = 1.0  # [s] sim time between periodic replans; 0 = only when blocked
     warm_start: bool = True  # each replan's colony starts from the previous one's pheromone
     goal_tolerance: float = 0.5  # [m] no replanning this close to the goal
+    inflation_radius: float = 0.9  # [m] the layer's cells are inflated by this for planning
     layer: ObstacleLayerParams = field(default_factory=lambda: DEFAULT_LAYER)
 
 
@@ -89,12 +98,15 @@ class Replanner:
         layer: the obstacle layer's parameters (None: its defaults).
         period: [s] sim time between periodic replans; 0 = only when the route is blocked.
         goal_tolerance: [m] no replanning with the robot this close to the route's goal.
+        inflation_radius: [m] the layer's cells block cell centres closer than this (at
+            least ``robot_radius``: the static cells' inflation).
     """
 
     def __init__(self, static: OccupancyGrid, robot_radius: float,
                  occupied_threshold: int = 65, allow_unknown: bool = False,
                  layer: ObstacleLayerParams | None = None,
-                 period: float = 1.0, goal_tolerance: float = 0.5) -> None:
+                 period: float = 1.0, goal_tolerance: float = 0.5,
+                 inflation_radius: float = 0.9) -> None:
         if not (math.isfinite(period) and period >= 0.0):
             raise ValueError(f'period must be a finite number >= 0 s, got {period}')
         self.static = static
@@ -103,6 +115,7 @@ class Replanner:
         self.allow_unknown = allow_unknown
         self.period = float(period)
         self.goal_tolerance = float(goal_tolerance)
+        self.inflation_radius = max(float(inflation_radius), float(robot_radius))
         self._static_grid = PlanningGrid(static, robot_radius, occupied_threshold, allow_unknown)
         self.layer = ObstacleLayer(self._static_grid.lethal, static.resolution, static.origin,
                                    layer or ObstacleLayerParams())
@@ -146,28 +159,45 @@ class Replanner:
         self.last_plan_time = None
 
     # ------------------------------------------------------------------ grids
-    def occupancy(self) -> OccupancyGrid:
-        """The static map with the layer's cells set to OCCUPIED."""
+    def occupancy(self, position: tuple[float, float] | None = None) -> OccupancyGrid:
+        """The static map with the layer's cells set to OCCUPIED, and around them the cells
+        that inflating them by ``inflation_radius - robot_radius`` reaches (the planning grid
+        inflates all by ``robot_radius`` on top), except within ``inflation_radius`` of
+        ``position``."""
         overlay = self.layer.overlay
-        data = np.where(overlay, np.int8(OCCUPIED), self.static.data).astype(np.int8)
-        return OccupancyGrid(data, self.static.resolution, self.static.origin)
+        resolution = self.static.resolution
+        ring = inflate(np.ascontiguousarray(overlay),
+                       (self.inflation_radius - self.robot_radius) / resolution)
+        if position is not None:
+            height, width = overlay.shape
+            xs = self.static.origin[0] + (np.arange(width) + 0.5) * resolution
+            ys = self.static.origin[1] + (np.arange(height) + 0.5) * resolution
+            near = np.hypot(xs[None, :] - position[0], ys[:, None] - position[1]) \
+                < self.inflation_radius
+            ring &= ~near | overlay
+        data = np.where(ring, np.int8(OCCUPIED), self.static.data).astype(np.int8)
+        return OccupancyGrid(data, resolution, self.static.origin)
 
-    def planning_grid(self) -> PlanningGrid:
-        """The grid to plan on now: static and layer, inflated alike (cached until the layer
-        changes; the static map's own grid while the layer is empty)."""
+    def planning_grid(self, position: tuple[float, float] | None = None) -> PlanningGrid:
+        """The grid to plan on now: static and layer (see :meth:`occupancy`), inflated by
+        ``robot_radius`` (the static map's own grid while the layer is empty). Without
+        ``position`` it is cached until the layer changes."""
+        if not self.layer.overlay.any():
+            return self._static_grid
+        if position is not None:
+            return PlanningGrid(self.occupancy(position), self.robot_radius,
+                                self.occupied_threshold, self.allow_unknown)
         if self._grid is None:
-            if not self.layer.overlay.any():
-                self._grid = self._static_grid
-            else:
-                self._grid = PlanningGrid(self.occupancy(), self.robot_radius,
-                                          self.occupied_threshold, self.allow_unknown)
+            self._grid = PlanningGrid(self.occupancy(), self.robot_radius,
+                                      self.occupied_threshold, self.allow_unknown)
             self._new_blocked = self._grid.blocked & ~self._static_grid.blocked
         return self._grid
 
     @property
     def newly_blocked(self) -> np.ndarray:
         """(height, width) bool: cells blocked now that the static map's grid leaves free."""
-        self.planning_grid()
+        if self.planning_grid() is self._static_grid:
+            self._new_blocked = np.zeros_like(self._static_grid.blocked)
         return self._new_blocked
 
     # ------------------------------------------------------------------ decisions

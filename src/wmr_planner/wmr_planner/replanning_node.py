@@ -92,7 +92,8 @@ class Replanning:
         """New replanning parameters: the period and tolerance at once; new layer parameters
         start a new (empty) layer."""
         with self.lock:
-            if config.layer != self.config.layer:
+            if (config.layer, config.inflation_radius) != (self.config.layer,
+                                                           self.config.inflation_radius):
                 self.replanner = None
             elif self.replanner is not None:
                 self.replanner.period = config.period
@@ -144,7 +145,8 @@ class Replanning:
             self.replanner = Replanner(grid.occupancy, config.robot_radius,
                                        config.occupied_threshold, config.allow_unknown,
                                        self.config.layer, self.config.period,
-                                       self.config.goal_tolerance)
+                                       self.config.goal_tolerance,
+                                       self.config.inflation_radius)
             self.grid_key = key
         return self.replanner
 
@@ -190,7 +192,7 @@ class Replanning:
         event.header.frame_id = self.messages.MAP_FRAME
         began = time.perf_counter()
         try:
-            grid = replanner.planning_grid()
+            grid = replanner.planning_grid(pose[:2])
             budget = Budget(config.max_planning_time, node.should_stop)
             prepare(grid, config.aco, budget)
             plan = plan_path(grid, pose[:2], goal, planner=planner,
