@@ -25,10 +25,12 @@ from wmr_sim.parameters import (
     RECORD_PARAMETERS,
     REPLAY_PARAMETERS,
     ROBOT_PARAMETERS,
+    WORLD_PARAMETERS,
 )
 from wmr_sim.record_node import RecordNode
 from wmr_sim.replay_node import ReplayNode
 from wmr_sim.robot_node import RobotNode
+from wmr_sim.world_node import WorldNode
 
 from support.bags import write_odometry_bag
 
@@ -85,7 +87,8 @@ def _equal(value, default) -> bool:
     (ControllerNode, CONTROLLER_PARAMETERS, {}),
     (RecordNode, RECORD_PARAMETERS, {'output': 'BAG'}),
     (ReplayNode, REPLAY_PARAMETERS, {'bag': 'BAG'}),
-], ids=['motor', 'robot', 'controller', 'record', 'replay'])
+    (WorldNode, WORLD_PARAMETERS, {}),
+], ids=['motor', 'robot', 'controller', 'record', 'replay', 'world'])
 def test_each_node_declares_exactly_its_table(context, tmp_path, node_class,
                                               table: ParameterTable, overrides) -> None:
     if node_class is ReplayNode:
