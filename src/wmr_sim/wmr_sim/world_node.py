@@ -87,6 +87,9 @@ class WorldNode(Node):
         self.lidar_params = lidar_params(values)
         self.lidar = Lidar(blocked, resolution, origin, self.lidar_params, values['lidar.seed'])
         self.contacts = ContactDetector(blocked, resolution, origin, values['robot_radius'])
+        # compile (or load) the ray caster now, not at the first odom, while sim time runs
+        self.lidar.true_ranges((origin[0], origin[1], 0.0), np.array([[origin[0], origin[1],
+                                                                        1.0]]))
         self.scan_period_ns = max(1, round(NS / self.lidar_params.update_rate))
         self.next_scan_ns: int | None = None
         self.last_odom_ns: int | None = None
