@@ -43,6 +43,7 @@ from wmr_common.geometry import yaw_of
 from wmr_common.stamps import NS, stamp_ns, to_time
 from wmr_msgs.msg import ReplanEvent
 from wmr_planner.errors import PlannerError
+from wmr_planner.obstacle_layer import ObstacleLayer
 from wmr_planner.planning import plan_path, prepare
 from wmr_planner.replanning import BLOCKED, ReplanConfig, Replanner
 from wmr_planner.result import Budget
@@ -55,6 +56,12 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ROUTES = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def warm_up_layer() -> None:
+    """Compile (or load) the obstacle layer's kernel now, not at the first scan."""
+    layer = ObstacleLayer(np.zeros((4, 4), dtype=bool), 1.0)
+    layer.update((2.0, 2.0, 0.0), np.array([1.0, np.inf]), 0.0, 1.0, 0.1, 10.0)
 
 
 class Replanning:
@@ -76,6 +83,7 @@ class Replanning:
         self.trail = None
         self.attempts = 0
         self.replans = 0
+        warm_up_layer()
         group = MutuallyExclusiveCallbackGroup()  # scans and routes in order, one at a time
         self.layer_publisher = node.create_publisher(OccupancyGridMsg, 'planner/obstacle_layer',
                                                      LATCHED)
