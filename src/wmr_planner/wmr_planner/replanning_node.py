@@ -128,6 +128,14 @@ class Replanning:
             earlier = [t for t in self.poses if stamp - ODOM_LAG <= t <= stamp]
             return self.poses[max(earlier)] if earlier else None
 
+    def latest_pose(self) -> tuple[int, tuple[float, float, float]] | None:
+        """(stamp [ns], pose) of the newest odometry, or None."""
+        with self.lock:
+            if not self.poses:
+                return None
+            stamp = next(reversed(self.poses))
+            return stamp, self.poses[stamp]
+
     def route_callback(self, message: Path) -> None:
         stamp = stamp_ns(message.header.stamp)
         if stamp in self.sent:
@@ -177,9 +185,12 @@ class Replanning:
             return
         if update.changed is not None or replanner.scans == 1:
             self.publish_layer(replanner, message.header.stamp)
-        reason = replanner.decide(stamp / NS, pose[:2])
+        # the robot drove on while the scan was cast and delivered: decide and plan from
+        # the newest odometry (0.06 m per 10 ms tick at 6 m/s)
+        now, here = self.latest_pose() or (stamp, pose)
+        reason = replanner.decide(now / NS, here[:2])
         if reason is not None:
-            self.replan(replanner, reason, pose, stamp)
+            self.replan(replanner, reason, here, now)
 
     # ------------------------------------------------------------------ outputs
     def publish_layer(self, replanner: Replanner, stamp) -> None:
