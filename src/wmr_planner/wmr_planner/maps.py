@@ -11,6 +11,8 @@
   the top of the map, grid row 0 the bottom.
 * :func:`load_movingai_map` / :func:`load_movingai_scenarios` read the Moving AI grid benchmark
   (Sturtevant 2012): ``.`` and ``G`` passable, ``@ O T`` blocked; (0, 0) is the top-left.
+* :func:`office_floor` generates a large office floor (rooms, walls, doors, furniture; seeded),
+  the scale of real robot maps for the benchmarks.
 * :func:`thesis_scenario` builds the thesis's experiment (section 4.2): a 20 x 20 grid of
   1 m cells whose centres are the thesis's integer coordinates 1..20, start (1, 1), goal
   (20, 20), N circular obstacles centred on random grid points (seeded), never covering start
@@ -19,13 +21,16 @@
 
 from __future__ import annotations
 
+import io
 import math
 import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
+from PIL import Image
 
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import FREE, OCCUPIED, UNKNOWN, Cell, OccupancyGrid, PlanningGrid
@@ -39,8 +44,10 @@ __all__ = [
     'load_map_yaml',
     'load_movingai_map',
     'load_movingai_scenarios',
+    'office_floor',
     'parse_movingai_map',
     'thesis_scenario',
+    'write_map_yaml',
 ]
 
 MAP_MODES = ('trinary', 'scale', 'raw')
@@ -58,6 +65,8 @@ THESIS_RADIUS_RANGE = (1.0, 2.5)  # [m]
 ENDPOINT_CLEARANCE = 1.5  # [m]
 # Robot radius [m] under which thesis scenarios are guaranteed solvable.
 THESIS_CHECK_RADIUS = 0.5
+# [m] the planner's default robot_radius: half the ~0.5 m wheel separation plus a margin
+THESIS_ROBOT_RADIUS = 0.4
 
 
 # --- Nav2 map_server ----------------------------------------------------------------------
@@ -121,34 +130,128 @@ def image_to_occupancy(pixels: np.ndarray, mode: str = 'trinary', negate: bool =
     return np.ascontiguousarray(cells[::-1].astype(np.int8))
 
 
-def _read_image(path: Path, max_cells: int | None = None) -> np.ndarray:
-    """Pixels of an image file on 0..1: (rows, cols) or (rows, cols, channels).
+# Largest files the loaders read [bytes]: a map YAML is a few lines; an image may take up to 8
+# bytes per pixel (16-bit RGBA) plus its header; a Moving AI file one byte per cell plus a line
+# break per row. Anything else (a device such as /dev/zero, a FIFO, a directory, or a file
+# larger than its header can justify) is refused before it is read.
+MAX_YAML_BYTES = 1 << 20
+IMAGE_BYTES_PER_CELL = 8
+MAX_TEXT_BYTES = 64 << 20
 
-    An image of more than ``max_cells`` pixels is refused from its header, before its pixels
-    are decoded (so a huge map file cannot exhaust memory).
+
+def read_bounded(path: str | os.PathLike[str], limit: int, what: str) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes.
+
+    Raises:
+        InvalidMap: the file does not exist, is not a regular file, or is larger than ``limit``.
     """
+    try:
+        # O_NONBLOCK: opening a FIFO must not wait for a writer (it is refused below anyway)
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except FileNotFoundError:
+        raise InvalidMap(f"{what} '{path}' does not exist") from None
+    except OSError as error:
+        raise InvalidMap(f"{what} '{path}' could not be read: {error.strerror}") from None
+    try:
+        status = os.fstat(descriptor)
+        if not stat.S_ISREG(status.st_mode):
+            raise InvalidMap(f"{what} '{path}' is not a regular file")
+        if status.st_size > limit:
+            raise InvalidMap(f"{what} '{path}' has {status.st_size} bytes, more than the "
+                             f'{limit} a {what} may have')
+        with os.fdopen(descriptor, 'rb', closefd=False) as stream:
+            content = stream.read(limit + 1)
+    except OSError as error:
+        raise InvalidMap(f"{what} '{path}' could not be read: {error}") from None
+    finally:
+        os.close(descriptor)
+    if len(content) > limit:  # the file grew while being read
+        raise InvalidMap(f"{what} '{path}' has more than the {limit} bytes a {what} may have")
+    return content
+
+
+def _decode_image(path: Path, max_cells: int | None) -> Image.Image:
+    """The image of a bounded regular file, its size checked against ``max_cells`` from the
+    header before any pixel is decoded (so a huge or lying map file cannot exhaust memory)."""
     from PIL import Image, UnidentifiedImageError
 
+    limit = IMAGE_BYTES_PER_CELL * (max_cells if max_cells is not None else 1 << 27) + (1 << 20)
+    content = read_bounded(path, limit, 'map image')
     try:
-        with Image.open(path) as image:
-            width, height = image.size
-            if max_cells is not None and width * height > max_cells:
-                raise InvalidMap(f"map image '{path}' of {width} x {height} = {width * height} "
-                                 f'cells exceeds max_cells={max_cells}')
-            image.load()
-            if image.mode in ('I;16', 'I;16B', 'I;16L', 'I'):
-                return np.asarray(image, dtype=float) / 65535.0
-            if image.mode in ('1', 'L', 'LA', 'RGB', 'RGBA'):
-                converted = image.convert('L') if image.mode == '1' else image
-            elif image.mode == 'P':
-                converted = image.convert('RGBA' if 'transparency' in image.info else 'RGB')
-            else:
-                converted = image.convert('RGBA' if 'A' in image.mode else 'RGB')
-            return np.asarray(converted, dtype=float) / 255.0
-    except FileNotFoundError:
-        raise InvalidMap(f"map image '{path}' does not exist") from None
-    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError) as error:
+        image = Image.open(io.BytesIO(content))
+        width, height = image.size
+        if max_cells is not None and width * height > max_cells:
+            raise InvalidMap(f"map image '{path}' of {width} x {height} = {width * height} "
+                             f'cells exceeds max_cells={max_cells}')
+        image.load()
+        return image
+    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError,
+            SyntaxError) as error:
         raise InvalidMap(f"map image '{path}' could not be read: {error}") from None
+
+
+def _read_image(path: Path, max_cells: int | None = None) -> np.ndarray:
+    """Pixels of an image file on 0..1: (rows, cols) or (rows, cols, channels)."""
+    image = _decode_image(path, max_cells)
+    return _pixels(image)
+
+
+def _pixels(image) -> np.ndarray:
+    if image.mode in ('I;16', 'I;16B', 'I;16L', 'I'):
+        return np.asarray(image, dtype=float) / 65535.0
+    if image.mode in ('1', 'L', 'LA', 'RGB', 'RGBA'):
+        converted = image.convert('L') if image.mode == '1' else image
+    elif image.mode == 'P':
+        converted = image.convert('RGBA' if 'transparency' in image.info else 'RGB')
+    else:
+        converted = image.convert('RGBA' if 'A' in image.mode else 'RGB')
+    return np.asarray(converted, dtype=float) / 255.0
+
+
+def image_file_to_occupancy(path: Path, max_cells: int | None, mode: str, negate: bool,
+                            occupied_thresh: float, free_thresh: float) -> np.ndarray:
+    """:func:`image_to_occupancy` of an image file, without its pixels as floats.
+
+    A pixel's value depends only on its channel values, so for 8- and 16-bit images the rule is
+    evaluated once per possible value (by :func:`image_to_occupancy` itself, so the result is
+    the same to the last bit) and looked up; other images go through it in bands of rows. Either
+    way the memory is a few bytes per pixel, not the 24 to 32 of float pixels."""
+    image = _decode_image(path, max_cells)
+    rule = (mode, negate, occupied_thresh, free_thresh)
+    if image.mode == '1':
+        image = image.convert('L')
+    elif image.mode == 'P':
+        image = image.convert('RGBA' if 'transparency' in image.info else 'RGB')
+    elif image.mode not in ('L', 'LA', 'RGB', 'RGBA', 'I;16', 'I;16B', 'I;16L', 'I'):
+        image = image.convert('RGBA' if 'A' in image.mode else 'RGB')
+    if image.mode in ('L', 'I;16', 'I;16B', 'I;16L'):
+        levels, scale = (256, 255.0) if image.mode == 'L' else (65536, 65535.0)
+        values = np.asarray(image)
+        table = image_to_occupancy((np.arange(levels) / scale)[None, :], *rule)[0]
+        return np.ascontiguousarray(table[values.astype(np.int64)][::-1])
+    pairs = None  # (grey, alpha) per pixel when the image is grey with an alpha channel
+    if image.mode == 'LA':
+        pairs = np.asarray(image)
+    elif image.mode in ('RGB', 'RGBA'):
+        channels = np.asarray(image)
+        grey = (channels[:, :, 0] == channels[:, :, 1]).all() and \
+            (channels[:, :, 1] == channels[:, :, 2]).all()
+        if grey and image.mode == 'RGB':  # the same per-pixel rule as a grey image
+            table = image_to_occupancy((np.arange(256) / 255.0)[None, :], *rule)[0]
+            return np.ascontiguousarray(table[channels[:, :, 0]][::-1])
+        if grey:
+            pairs = channels[:, :, [0, 3]]
+    if pairs is not None:  # one value per (grey, alpha) pair
+        levels = np.arange(256) / 255.0
+        table = image_to_occupancy(np.stack(np.meshgrid(levels, levels, indexing='ij'), axis=2),
+                                   *rule)[::-1]  # undo the row flip: table[grey, alpha]
+        return np.ascontiguousarray(table[pairs[:, :, 0], pairs[:, :, 1]][::-1])
+    pixels = _pixels(image) if image.mode == 'I' else np.asarray(image)
+    scale = 1.0 if image.mode == 'I' else 255.0
+    rows = []
+    for top in range(0, pixels.shape[0], 256):  # bands of rows: bounded float temporaries
+        rows.append(image_to_occupancy(pixels[top:top + 256] / scale, *rule))
+    return np.ascontiguousarray(np.concatenate(rows[::-1], axis=0))
 
 
 def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) -> OccupancyGrid:
@@ -159,11 +262,10 @@ def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) ->
             more than ``max_cells`` pixels (None = no limit).
     """
     path = Path(path)
+    content = read_bounded(path, MAX_YAML_BYTES, 'map YAML')
     try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise InvalidMap(f"map YAML '{path}' does not exist") from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
+        doc = yaml.safe_load(content.decode('utf-8'))
+    except (UnicodeDecodeError, yaml.YAMLError, RecursionError) as error:
         raise InvalidMap(f"map YAML '{path}' could not be read: {error}") from None
     if not isinstance(doc, dict):
         raise InvalidMap(f"map YAML '{path}' is not a mapping of keys")
@@ -193,9 +295,28 @@ def load_map_yaml(path: str | os.PathLike[str], max_cells: int | None = None) ->
     negate = _yaml_value(doc, 'negate', bool, str(path))
     mode = str(doc.get('mode', 'trinary'))
     image_path = Path(image) if os.path.isabs(image) else path.parent / image
-    cells = image_to_occupancy(_read_image(image_path, max_cells), mode, negate, occupied_thresh,
-                               free_thresh)
+    if mode not in MAP_MODES:
+        raise InvalidMap(f"map mode must be one of {', '.join(MAP_MODES)}, got '{mode}'")
+    cells = image_file_to_occupancy(image_path, max_cells, mode, negate, occupied_thresh,
+                                    free_thresh)
     return OccupancyGrid(cells, resolution, (origin[0], origin[1]))
+
+
+def write_map_yaml(occupancy: OccupancyGrid, path: str | os.PathLike[str]) -> Path:
+    """Save a map as nav2_map_saver does in trinary mode: ``<name>.pgm`` beside the YAML,
+    free 254, occupied 0, unknown 205, thresholds 0.65 and 0.25 (so loading it gives back the
+    same cells: 100 for any value >= 65, 0 below 65, -1 unknown). Returns the YAML path."""
+    path = Path(path)
+    image = path.with_suffix('.pgm')
+    data = occupancy.data
+    pixels = np.where(data == UNKNOWN, 205, np.where(data >= 65, 0, 254)).astype(np.uint8)
+    header = f'P5\n{occupancy.width} {occupancy.height}\n255\n'.encode()
+    image.write_bytes(header + np.ascontiguousarray(pixels[::-1]).tobytes())
+    ox, oy = occupancy.origin
+    path.write_text(f'image: {image.name}\nmode: trinary\nresolution: {occupancy.resolution}\n'
+                    f'origin: [{ox}, {oy}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\n'
+                    'free_thresh: 0.25\n')
+    return path
 
 
 # --- Moving AI ------------------------------------------------------------------------------
@@ -249,20 +370,20 @@ def parse_movingai_map(text: str, source: str = '<string>') -> OccupancyGrid:
     return OccupancyGrid(top_down[::-1], 1.0, (0.0, 0.0))
 
 
-def load_movingai_map(path: str | os.PathLike[str]) -> OccupancyGrid:
+def _read_text(path: str | os.PathLike[str], what: str) -> str:
     try:
-        text = Path(path).read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise InvalidMap(f"Moving AI map '{path}' could not be read: {error}") from None
-    return parse_movingai_map(text, str(path))
+        return read_bounded(path, MAX_TEXT_BYTES, what).decode('utf-8')
+    except UnicodeDecodeError as error:
+        raise InvalidMap(f"{what} '{path}' could not be read: {error}") from None
+
+
+def load_movingai_map(path: str | os.PathLike[str]) -> OccupancyGrid:
+    return parse_movingai_map(_read_text(path, 'Moving AI map'), str(path))
 
 
 def load_movingai_scenarios(path: str | os.PathLike[str]) -> list[MovingAiScenario]:
     """Every scenario of a ``.scen`` file; lines without 9 tab-separated fields are skipped."""
-    try:
-        lines = Path(path).read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as error:
-        raise InvalidMap(f"Moving AI scenarios '{path}' could not be read: {error}") from None
+    lines = _read_text(path, 'Moving AI scenarios').splitlines()
     scenarios = []
     for number, line in enumerate(lines, start=1):
         fields = line.split('\t')
@@ -355,6 +476,79 @@ def thesis_scenario(obstacles: int = 5, seed: int = 1, *,
                            start=THESIS_START, goal=THESIS_GOAL, radius_range=radius_range,
                            resolution=THESIS_RESOLUTION, origin=(0.5, 0.5),
                            robot_radius=THESIS_CHECK_RADIUS)
+
+
+# --- Office floors (benchmark maps at real-robot scale) -----------------------------------------
+
+def office_floor(width: float = 200.0, height: float = 200.0, resolution: float = 0.05,
+                 seed: int = 0, *, room: float = 10.0, wall: float = 0.2, door: float = 1.2,
+                 extra_doors: float = 0.5, furniture: tuple[int, int] = (2, 6)) -> OccupancyGrid:
+    """A floor of square rooms: ``width`` x ``height`` [m] at ``resolution`` [m/cell], seeded.
+
+    Rooms of ``room`` metres are separated by walls ``wall`` thick (the floor's outline too).
+    Every wall between two rooms of a random spanning tree of the rooms has a door ``door``
+    wide at a random place (so every room can be reached), and each other inner wall one with
+    probability ``extra_doors`` (so there are loops and real route choices). Each room holds a
+    number of desks, tables and shelves in ``furniture`` (axis-aligned rectangles of 0.5 to
+    2.4 m), kept 1 m from the walls, so a free ring joins its doors. 200 x 200 m at 5 cm is
+    4000 x 4000 = 16M cells, origin (0, 0).
+    """
+    rng = np.random.default_rng(seed)
+    columns, rows = int(round(width / room)), int(round(height / room))
+    if columns < 1 or rows < 1:
+        raise ValueError(f'the floor must hold at least one {room} m room')
+    cells_x, cells_y = int(round(width / resolution)), int(round(height / resolution))
+    data = np.zeros((cells_y, cells_x), dtype=np.int8)
+
+    def span(low: float, high: float, limit: int) -> slice:
+        return slice(max(int(round(low / resolution)), 0), min(int(round(high / resolution)),
+                                                               limit))
+
+    half = wall / 2.0
+    for k in range(columns + 1):  # walls along y, at x = k * room
+        data[:, span(k * room - half, k * room + half, cells_x)] = OCCUPIED
+    for k in range(rows + 1):  # walls along x, at y = k * room
+        data[span(k * room - half, k * room + half, cells_y), :] = OCCUPIED
+    # doors: a random spanning tree of the rooms (every room reachable), then extra doors
+    parent = list(range(columns * rows))
+
+    def root(r: int) -> int:
+        while parent[r] != r:
+            parent[r] = parent[parent[r]]
+            r = parent[r]
+        return r
+
+    walls = [(cx, cy, 'x') for cx in range(columns - 1) for cy in range(rows)] + \
+        [(cx, cy, 'y') for cx in range(columns) for cy in range(rows - 1)]
+    order = rng.permutation(len(walls))
+    for index in order:
+        cx, cy, axis = walls[index]
+        a = cy * columns + cx
+        b = a + 1 if axis == 'x' else a + columns
+        in_tree = root(a) != root(b)
+        if in_tree:
+            parent[root(a)] = root(b)
+        if not in_tree and rng.random() >= extra_doors:
+            continue
+        along = rng.uniform(0.6, room - 0.6 - door)  # keep doors off the room corners
+        if axis == 'x':  # the wall at x = (cx + 1) * room, between rooms (cx, cy), (cx + 1, cy)
+            x = (cx + 1) * room
+            data[span(cy * room + along, cy * room + along + door, cells_y),
+                 span(x - half, x + half, cells_x)] = FREE
+        else:
+            y = (cy + 1) * room
+            data[span(y - half, y + half, cells_y),
+                 span(cx * room + along, cx * room + along + door, cells_x)] = FREE
+    for cx in range(columns):
+        for cy in range(rows):
+            for _piece in range(int(rng.integers(furniture[0], furniture[1] + 1))):
+                w, h = rng.uniform(0.5, 2.4), rng.uniform(0.5, 1.2)
+                if rng.random() < 0.5:
+                    w, h = h, w
+                x0 = cx * room + rng.uniform(1.0, room - 1.0 - w)
+                y0 = cy * room + rng.uniform(1.0, room - 1.0 - h)
+                data[span(y0, y0 + h, cells_y), span(x0, x0 + w, cells_x)] = OCCUPIED
+    return OccupancyGrid(data, resolution, (0.0, 0.0))
 
 
 if __name__ == '__main__':
