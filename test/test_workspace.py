@@ -106,7 +106,13 @@ def test_controller_state_fields() -> None:
         'distance_error': 'double', 'heading_error': 'double',
         'left_command': 'double', 'right_command': 'double',
         'waypoint_index': 'uint32', 'waypoint_count': 'uint32', 'goal_reached': 'boolean',
-        'plan_stamp': 'builtin_interfaces/Time'}
+        'plan_stamp': 'builtin_interfaces/Time', 'monitor_action': 'uint8',
+        'monitor_reason': 'string', 'monitor_stops': 'uint32'}
+    # the collision monitor's actions, as wmr_control.collision_monitor.Action
+    from wmr_control.collision_monitor import Action
+
+    assert (ControllerState.MONITOR_NONE, ControllerState.MONITOR_STOP,
+            ControllerState.MONITOR_SLOWDOWN) == (Action.NONE, Action.STOP, Action.SLOWDOWN)
 
 
 @pytest.mark.unit

@@ -22,6 +22,14 @@ the batch simulator does with ``command_latency`` of one tick.
 Inputs that carry a position (goal, waypoints, odometry) are refused with a warning when a
 coordinate is not finite or beyond ``wmr_common.geometry.MAX_COORDINATE``; the node keeps
 its plan and keeps running.
+
+Collision monitor (issue 12): once a ``scan`` (sensor_msgs/LaserScan, frame ``base_link``)
+has arrived, every wheel command of the law passes through
+``wmr_control.collision_monitor.CollisionMonitor`` (``collision_monitor.*``): slowed down by
+what the laser sees in the slowdown zone ahead, stopped (turning allowed) by what is in the
+stop zone, stopped when the latest scan is older than ``scan_timeout``; a new plan releases
+what it holds. ``controller/state`` carries its action, reason and stop count. Without a scan
+(a static run) commands pass exactly as before.
 """
 
 from __future__ import annotations
@@ -35,15 +43,23 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
+from sensor_msgs.msg import LaserScan
 
 from wmr_common.geometry import position_problem, yaw_of
 from wmr_common.ros_node import log_matches, run_node
 from wmr_common.ros_parameters import ParameterBinder
 from wmr_common.stamps import stamp_ns
+from wmr_control.collision_monitor import Action, CollisionMonitor, scan_points
 from wmr_control.laws import make_law
-from wmr_control.parameters import CONTROLLER_PARAMETERS, follower_config, pid_gains
+from wmr_control.parameters import (
+    CONTROLLER_PARAMETERS,
+    collision_monitor_params,
+    follower_config,
+    pid_gains,
+)
 from wmr_control.step_scheduler import StepScheduler
 from wmr_control.waypoints import FollowerStep, WaypointFollower
+from wmr_control.wheels import WheelSpeeds as WheelCommand
 from wmr_msgs.msg import ControllerState, WheelSpeeds
 from wmr_sim.kinematics import body_velocity
 
@@ -69,6 +85,8 @@ class ControllerNode(Node):
         self._pending_plan: tuple[list[tuple[float, float]], Any] | None = None
         self._plan_stamp = Time().to_msg()  # header stamp of the plan last taken
         self.scheduler = StepScheduler(self._period_ns(), values['odom_timeout'])
+        self.monitor = CollisionMonitor(collision_monitor_params(values))
+        self._scan_seen = False  # the monitor filters from the first scan on
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -85,6 +103,8 @@ class ControllerNode(Node):
         self.create_subscription(Odometry, 'odom', self.odom_callback, reliable)
         self.create_subscription(PoseStamped, 'goal_pose', self.goal_callback, reliable)
         self.create_subscription(Path, 'waypoints', self.waypoints_callback, latched)
+        self.create_subscription(LaserScan, 'scan', self.scan_callback,
+                                 QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
         self.timer = self.create_timer(1.0 / values['control_rate'], self.timer_callback)
         self.get_logger().info(f'controller ready: law {self.follower.law_name}, '
                                f'{values["control_rate"]:g} Hz, commands on '
@@ -111,6 +131,9 @@ class ControllerNode(Node):
         if law_changed:
             self.get_logger().info(f'law set to {law}'
                                    + ('' if gains is None else f' with gains {gains}'))
+        monitor = collision_monitor_params(values)
+        if monitor != self.monitor.params:
+            self.monitor.params = monitor
 
     # ------------------------------------------------------------------ inputs
 
@@ -170,10 +193,29 @@ class ControllerNode(Node):
             self.get_logger().info('empty plan: stopping')
         self._set_plan(plan, message.header.stamp)
 
+    def scan_callback(self, message: LaserScan) -> None:
+        if message.header.frame_id not in ('', 'base_link'):
+            self.get_logger().warning(f'ignoring a scan in frame {message.header.frame_id!r}: '
+                                      'the collision monitor takes base_link scans',
+                                      throttle_duration_sec=5.0)
+            return
+        stamp = stamp_ns(message.header.stamp)
+        if stamp == 0:
+            stamp = self.get_clock().now().nanoseconds
+        try:
+            points = scan_points(message.ranges, message.angle_min, message.angle_increment,
+                                 message.range_min, message.range_max)
+            self.monitor.scan_received(points, stamp * 1e-9)
+        except ValueError as error:
+            self.get_logger().warning(f'ignoring a scan: {error}', throttle_duration_sec=5.0)
+            return
+        self._scan_seen = True
+
     def _set_plan(self, plan: list[tuple[float, float]], stamp: Any) -> None:
         if self._pose is None and plan:
             self._pending_plan = (plan, stamp)  # set once the first odometry gives the start
             return
+        self.monitor.release()  # a new plan is judged afresh (it may lead away)
         self._plan_stamp = stamp
         try:
             self.follower.set_plan(plan, self._pose or (0.0, 0.0, 0.0))
@@ -211,6 +253,11 @@ class ControllerNode(Node):
     def _publish(self, step: FollowerStep, now: Time) -> None:
         stamp = now.to_msg()
         left, right = float(step.command.left), float(step.command.right)
+        action, reason = Action.NONE, 'off'
+        if self._scan_seen and self.parameters['collision_monitor.enabled']:
+            filtered = self.monitor.filter(WheelCommand(left, right), now.nanoseconds * 1e-9)
+            left, right = float(filtered.command[0]), float(filtered.command[1])
+            action, reason = filtered.action, filtered.reason
         if self.cmd_vel:
             command = TwistStamped()
             linear, angular = body_velocity(left, right, self.parameters['wheel_separation'])
@@ -231,6 +278,9 @@ class ControllerNode(Node):
         state.waypoint_count = int(step.waypoint_count)
         state.goal_reached = bool(step.goal_reached)
         state.plan_stamp = self._plan_stamp
+        state.monitor_action = int(action)
+        state.monitor_reason = reason
+        state.monitor_stops = int(self.monitor.stops)
         self.state_publisher.publish(state)
 
 

@@ -15,14 +15,15 @@ from collections.abc import Mapping
 from typing import Any
 
 from wmr_common.parameters import ParameterSpec, ParameterTable
+from wmr_control.collision_monitor import CollisionMonitorParams
 from wmr_control.laws import LAW_NAMES
 from wmr_control.pid import PidGains
 from wmr_control.waypoints import FollowerConfig
 from wmr_sim.contact import ROBOT_RADIUS
 from wmr_sim.params import THESIS_ROBOT
 
-__all__ = ['COMMAND_OUTPUTS', 'CONTROLLER_PARAMETERS', 'NAVIGATOR_PARAMETERS', 'follower_config',
-           'pid_gains']
+__all__ = ['COMMAND_OUTPUTS', 'CONTROLLER_PARAMETERS', 'NAVIGATOR_PARAMETERS',
+           'collision_monitor_params', 'follower_config', 'pid_gains']
 
 # what the controller publishes: the motors' wheel speeds, or a body twist for a diff-drive base
 COMMAND_OUTPUTS = ('wheel_cmd', 'cmd_vel')
@@ -54,9 +55,23 @@ def pid_gains(values: Mapping[str, Any]) -> PidGains | None:
                     derivative_filter=values['pid.derivative_filter'])
 
 
+_MONITOR = CollisionMonitorParams()
+_MONITOR_FIELDS = ('robot_radius', 'stop_distance', 'slowdown_distance', 'zone_margin',
+                   'speed_horizon', 'slowdown_ratio', 'min_points', 'release_time',
+                   'scan_timeout', 'turn_in_place_speed')
+
+
+def collision_monitor_params(values: Mapping[str, Any]) -> CollisionMonitorParams:
+    """The collision monitor's zones and timing of a complete set of values (ValueError if
+    inconsistent, e.g. a slowdown zone shorter than the stop zone)."""
+    return CollisionMonitorParams(**{name: values[f'collision_monitor.{name}']
+                                     for name in _MONITOR_FIELDS})
+
+
 def _check(values: Mapping[str, Any]) -> None:
     follower_config(values)
     pid_gains(values)
+    collision_monitor_params(values)
 
 
 CONTROLLER_PARAMETERS = ParameterTable('controller', (
@@ -111,6 +126,36 @@ CONTROLLER_PARAMETERS = ParameterTable('controller', (
     ParameterSpec('wheel_separation', THESIS_ROBOT.wheel_separation, 'distance between the '
                   "wheels, L of eq. 3.3: turns the law's wheel speeds into cmd_vel's angular.z",
                   'm', 1e-3, 100.0, read_only=True),
+    # the collision monitor (issue 12; wmr_control.collision_monitor), on from the first scan
+    ParameterSpec('collision_monitor.enabled', True, 'filter every wheel command through the '
+                  'collision monitor once a scan has arrived (no scan ever: commands pass as '
+                  'without it)'),
+    ParameterSpec('collision_monitor.robot_radius', _MONITOR.robot_radius, "the robot's disc: "
+                  'the zones start at its centre and are this plus zone_margin wide each side',
+                  'm', 1e-3, 10.0),
+    ParameterSpec('collision_monitor.stop_distance', _MONITOR.stop_distance, 'stop zone '
+                  "length beyond the footprint's front (plus |V| speed_horizon)", 'm', 0.0,
+                  100.0),
+    ParameterSpec('collision_monitor.slowdown_distance', _MONITOR.slowdown_distance,
+                  "slowdown zone length beyond the footprint's front (plus |V| speed_horizon); "
+                  'at least stop_distance', 'm', 0.0, 100.0),
+    ParameterSpec('collision_monitor.zone_margin', _MONITOR.zone_margin, 'zones are this much '
+                  'wider than the robot on each side', 'm', 0.0, 10.0),
+    ParameterSpec('collision_monitor.speed_horizon', _MONITOR.speed_horizon, 'zones grow by the '
+                  'commanded |V| times this (the ground covered before the robot stops)', 's',
+                  0.0, 10.0),
+    ParameterSpec('collision_monitor.slowdown_ratio', _MONITOR.slowdown_ratio, 'both wheels '
+                  'are scaled by this in the slowdown zone', '', 0.0, 1.0, open_low=True),
+    ParameterSpec('collision_monitor.min_points', _MONITOR.min_points, 'scan points in a zone '
+                  "that trigger its action (Nav2's default)", '', 1, 100000),
+    ParameterSpec('collision_monitor.release_time', _MONITOR.release_time, 'a zone must stay '
+                  'clear this long to end its action (a new plan ends it at once)', 's (sim)',
+                  0.0, 60.0),
+    ParameterSpec('collision_monitor.scan_timeout', _MONITOR.scan_timeout, 'a scan older than '
+                  'this (once one has arrived) stops the robot', 's (sim)', 1e-3, 60.0),
+    ParameterSpec('collision_monitor.turn_in_place_speed', _MONITOR.turn_in_place_speed,
+                  'a command with |V| below this is a turn on the spot and passes', 'm/s', 0.0,
+                  10.0),
 ), validate=_check)
 
 
