@@ -19,7 +19,9 @@ from wmr_planner.astar import AstarParams
 from wmr_planner.errors import InvalidMap
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
 from wmr_planner.maps import THESIS_ROBOT_RADIUS, load_map_yaml, thesis_scenario
+from wmr_planner.obstacle_layer import ObstacleLayerParams
 from wmr_planner.planning import PLANNERS
+from wmr_planner.replanning import DEFAULT_LAYER, ReplanConfig
 from wmr_planner.result import Budget
 
 __all__ = ['PARAMETERS', 'Parameter', 'PlannerConfig', 'build_config', 'build_grid',
@@ -41,6 +43,7 @@ class Parameter:
 
 _ACO = AcoParams()
 _THESIS = ThesisAcoParams()
+_REPLAN = ReplanConfig()
 
 PARAMETERS: tuple[Parameter, ...] = (
     Parameter('map_yaml', '', 'Nav2 map_server YAML file; "" = the thesis scenario '
@@ -98,6 +101,36 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter('aco_thesis.include_current_cell', _THESIS.include_current_cell,
               'the neighbour list contains the current cell (thesis line ~824)'),
     Parameter('astar.max_iterations', 0, 'most A* expansions, 0 = no limit', 0, 2**31 - 1),
+    # sensing and replanning (issue 12; wmr_planner.replanning): on from the first scan
+    Parameter('replan_period', _REPLAN.period, '[s] of sim time between periodic replans of '
+              'the route being driven, once scans arrive; 0 = replan only when the obstacle '
+              'layer blocks the route', 0.0, 3600.0),
+    Parameter('replan_warm_start', _REPLAN.warm_start, "each replan's ACO colony starts from "
+              "the previous replan's pheromone for the same goal"),
+    Parameter('replan_goal_tolerance', _REPLAN.goal_tolerance, '[m] no replanning with the '
+              'robot this close to the goal', 0.0, 100.0),
+    Parameter('obstacle_layer.inflation_radius', _REPLAN.inflation_radius, '[m] for planning, '
+              'the cells a scan marked block cell centres closer than this (static cells: '
+              'robot_radius); a mark is an echo off an obstacle that may lie anywhere in its '
+              'cell, so this keeps the robot plus a cell clear', 0.0, 100.0),
+    Parameter('obstacle_layer.obstacle_max_range', DEFAULT_LAYER.obstacle_max_range,
+              '[m] scan returns up to this range mark their cell (Nav2: 2.5; 6 m is 1 s of the '
+              "thesis robot's 6 m/s)", 0.0, 1000.0),
+    Parameter('obstacle_layer.obstacle_min_range', DEFAULT_LAYER.obstacle_min_range,
+              '[m] scan returns from this range on mark', 0.0, 1000.0),
+    Parameter('obstacle_layer.raytrace_max_range', DEFAULT_LAYER.raytrace_max_range,
+              '[m] beams clear the cells they pass up to this range (Nav2: 3.0)', 0.0, 1000.0),
+    Parameter('obstacle_layer.raytrace_min_range', DEFAULT_LAYER.raytrace_min_range,
+              '[m] beams clear from this range on', 0.0, 1000.0),
+    Parameter('obstacle_layer.inf_is_valid', DEFAULT_LAYER.inf_is_valid, '+inf returns (no '
+              'echo within range_max) clear the whole raytrace range (Nav2: false)'),
+    Parameter('obstacle_layer.footprint_clearing', DEFAULT_LAYER.footprint_clearing,
+              "clear the cells under the robot's footprint (obstacle_layer.robot_radius)"),
+    Parameter('obstacle_layer.robot_radius', DEFAULT_LAYER.robot_radius, "[m] the robot's "
+              'footprint for footprint_clearing', 0.0, 10.0),
+    Parameter('obstacle_layer.static_tolerance', DEFAULT_LAYER.static_tolerance, '[m] a '
+              "return this close short of a static cell is the map's echo and marks nothing",
+              0.0, 10.0),
 )
 
 @dataclass(frozen=True)
@@ -119,6 +152,7 @@ class PlannerConfig:
     smooth: bool
     shortcut: bool
     warm_start: bool
+    replan: ReplanConfig
     # one parameter dataclass per planner of planning.PLANNERS, named after it
     aco: AcoParams
     aco_thesis: ThesisAcoParams
@@ -175,6 +209,13 @@ def build_config(values: Mapping[str, Any]) -> PlannerConfig:
         aco_thesis = ThesisAcoParams(**_section(merged, 'aco_thesis', ThesisAcoParams))
     except ValueError as error:
         raise ValueError(f'invalid ACO parameter: {error}') from None
+    try:
+        layer = ObstacleLayerParams(**_section(merged, 'obstacle_layer', ObstacleLayerParams))
+    except ValueError as error:
+        raise ValueError(f'invalid obstacle_layer parameter: {error}') from None
+    replan = ReplanConfig(merged['replan_period'], merged['replan_warm_start'],
+                          merged['replan_goal_tolerance'],
+                          merged['obstacle_layer.inflation_radius'], layer)
     return PlannerConfig(
         map_yaml=merged['map_yaml'], obstacles=merged['obstacles'],
         scenario_seed=merged['scenario_seed'], robot_radius=merged['robot_radius'],
@@ -184,7 +225,7 @@ def build_config(values: Mapping[str, Any]) -> PlannerConfig:
         max_map_build_time=merged['max_map_build_time'],
         max_concurrent_plans=merged['max_concurrent_plans'],
         request_map_cache=merged['request_map_cache'], smooth=merged['smooth'],
-        shortcut=merged['shortcut'], warm_start=merged['aco.warm_start'], aco=aco,
+        shortcut=merged['shortcut'], warm_start=merged['aco.warm_start'], replan=replan, aco=aco,
         aco_thesis=aco_thesis, astar=AstarParams(astar_limit if astar_limit > 0 else None))
 
 

@@ -7,6 +7,11 @@ transient local, depth 1, frame ``map``): ``/map`` (the un-inflated grid), ``/pl
 latest plan as driven), ``/planner/pheromone`` (the latest ACO pheromone scaled to 0-100) and,
 for requests with ``send_waypoints``, ``/waypoints`` (the same plan, for the controller).
 
+From the first ``scan`` on it also senses and replans (issue 12, ``wmr_planner.replanning_node``):
+an obstacle layer over its own map (``planner/obstacle_layer``), and new plans for the route
+being driven (``waypoints``) when the layer blocks it or every ``replan_period``, with every
+attempt on ``planner/replans``. Without a scan it serves requests exactly as before.
+
 What depends only on a map (inflation, connected regions, the cluster graph) is built when
 the map is loaded or changes, timed and logged ("map ready in ..."); maps sent in requests are
 prepared under the request's budget and kept by content (``request_map_cache``). Requests run
@@ -63,6 +68,7 @@ from wmr_planner.errors import (
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
 from wmr_planner.pheromone import TrailStore
 from wmr_planner.planning import plan_path, prepare, warm_up
+from wmr_planner.replanning_node import Replanning
 from wmr_planner.result import SLICE, Budget
 
 MAP_FRAME = 'map'
@@ -250,6 +256,7 @@ class PlannerNode(Node):
         self.odom_subscription = self.create_subscription(
             Odometry, 'odom', self.odom_callback, 10,
             callback_group=MutuallyExclusiveCallbackGroup())
+        self.replanning = Replanning(self, self.config.replan)
         self.plan_service = self.create_service(
             PlanPath, 'plan_path', self.plan_path_callback, qos_profile=SERVICE_QOS,
             callback_group=ReentrantCallbackGroup())
@@ -291,6 +298,7 @@ class PlannerNode(Node):
         config, prepared = pending
         map_changed = config.map_key() != self.config.map_key()
         self.config = config
+        self.replanning.configure(config.replan)
         if config.request_map_cache == 0 or map_changed:
             self.request_maps.clear()
         if prepared is not None:
