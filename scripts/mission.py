@@ -2,7 +2,8 @@
 """The wmr mission: plan with ACO, drive the plan with a hybrid law, record, report.
 
 What ``make run`` runs. It starts the node graph as separate processes (``motor`` x2,
-``robot``, ``controller``, ``planner``, ``navigator``, ``record``), waits until they are up,
+``robot``, ``controller``, ``planner``, ``navigator``, ``record``; with ``--dynamic``, the
+``world`` too), waits until they are up,
 lets sim time run, asks ``plan_path`` for the reference plans of the summary, sends one
 NavigateToPose goal to the navigator (which plans, sets the law and drives), follows its
 feedback until it succeeds or fails, closes the bag, writes the report, shuts the graph down
@@ -12,12 +13,21 @@ and prints a summary.
                               [--map MAP.yaml] [--start X Y] [--goal X Y]
                               [--real-time-factor 4] [--time-limit 120] [--out DIR]
                               [--namespace /r1] [--cmd-vel] [--no-plots]
+                              [--dynamic SCENARIO.yaml]
 
 Output goes to ``runs/<timestamp>/`` (or ``--out``): ``summary.json``, ``bag/``,
 ``plots/``, ``logs/`` (one log per node). Arguments are checked before anything starts: the
 law and planner against their names, the rest against the nodes' own parameter ranges
 (``wmr_sim.parameters``, the planner's and navigator's tables); a bad one is one line on
 stderr and exit 2. The exit statuses are :data:`EXIT_STATUSES` (also in ``--help``).
+
+``--dynamic SCENARIO.yaml`` (issue 12) adds the ``world`` node with the scenario's obstacles
+on the same map (``--map``, or the thesis scenario): it publishes ``scan``, which the planner
+turns into its obstacle layer (replanning round what it sees) and the controller into its
+collision monitor, and reports every contact. The summary then has ``collisions``,
+``replans``, ``replanning_time`` {median, max}, ``stops`` and ``min_clearance_dynamic``
+(``wmr_sim.report.dynamic_summary``, from the bag and the scenario); a contact fails the
+mission with exit status 5.
 """
 
 from __future__ import annotations
@@ -67,7 +77,7 @@ EXIT_STATUSES = {
     EXIT_PLAN: "no plan: the planner's code and reason (INVALID_GOAL, INVALID_PLANNER, "
                'NO_VALID_PATH)',
     EXIT_TIMEOUT: 'not reached within --time-limit, or the driven trajectory touched an '
-                  'obstacle',
+                  'obstacle, or (--dynamic) the world reported a contact',
     EXIT_GRAPH: 'a node died, the graph did not come up, or the navigator failed otherwise',
     EXIT_REPORT: 'the bag could not be read for the report',
     EXIT_INTERRUPTED: 'interrupted (SIGINT, SIGTERM)',
@@ -84,7 +94,8 @@ RESULT_NAMES = {getattr(NavigateToPose.Result, name): name
 GOAL_SUCCEEDED = 4  # action_msgs/msg/GoalStatus.STATUS_SUCCEEDED
 
 
-def publishers_that_matter(cmd_vel: bool) -> tuple[tuple[str, str], ...]:
+def publishers_that_matter(cmd_vel: bool, dynamic: bool = False
+                           ) -> tuple[tuple[str, str], ...]:
     """(node, relative topic) of the publishers whose first messages the run needs and that
     nothing re-sends once sim time runs: each must have matched every subscription of its
     topic before the robot is unpaused (the motors' joint_states are re-requested by the
@@ -92,8 +103,9 @@ def publishers_that_matter(cmd_vel: bool) -> tuple[tuple[str, str], ...]:
     anyway). ``clock`` stands for the graph's clock topic."""
     command = (('controller', 'cmd_vel'), ('robot', 'wheel_cmd')) if cmd_vel else \
         (('controller', 'wheel_cmd'),)
+    world = (('world', 'scan'),) if dynamic else ()
     return (*command, ('controller', 'controller/state'), ('robot', 'clock'),
-            ('robot', 'odom'))
+            ('robot', 'odom'), *world)
 
 
 class MissionError(Exception):
@@ -171,6 +183,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                              'robot turns it into wheel commands')
     parser.add_argument('--no-plots', action='store_true',
                         help='write summary.json but skip the PNG plots')
+    parser.add_argument('--dynamic', metavar='SCENARIO.yaml',
+                        help='a scenario of dynamic obstacles (data/scenarios/README.md): the '
+                             'world node senses them for the planner and the controller')
     args = parser.parse_args(argv)
     # Each option that becomes a node parameter is checked against that parameter's own spec,
     # so the graph never starts with a value a node would refuse (and die on).
@@ -199,6 +214,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error(f'--namespace: {error}')
     if args.map is not None and not Path(args.map).is_file():
         parser.error(f'--map {args.map}: no such file')
+    if args.dynamic is not None:
+        from wmr_sim.scenario import ScenarioError, load_scenario
+
+        try:
+            load_scenario(args.dynamic)  # refused here, before anything starts
+        except ScenarioError as error:
+            parser.error(f'--dynamic: {error}')
+        args.dynamic = str(Path(args.dynamic).resolve())
     if args.out is not None:
         out = Path(args.out)
         if out.exists() and not out.is_dir():
@@ -278,16 +301,23 @@ def node_specs(args: argparse.Namespace, out: Path) -> list[dict[str, Any]]:
         dict(package='wmr_planner', executable='planner', name='planner', parameters=planner),
         dict(package='wmr_control', executable='navigator', name='navigator',
              parameters=dict(sim, planner_seed=args.seed, time_limit=args.time_limit)),
+        *([dict(package='wmr_sim', executable='world', name='world',
+                parameters={**planner, 'scenario': args.dynamic, 'lidar.seed': args.seed})]
+          if args.dynamic else []),
     ]
 
 
-def expected_subscribers(cmd_vel: bool) -> dict[str, int]:
+def expected_subscribers(cmd_vel: bool, dynamic: bool = False) -> dict[str, int]:
     """The fewest subscriptions (relative topic -> count) the run needs before sim time runs;
     ``clock`` is the graph's clock topic."""
     expected = {'clock': 6, 'odom': 4, 'wheel_cmd': 3, 'joint_states': 2, 'waypoints': 3,
                 'controller/state': 3}
     if cmd_vel:
         expected['cmd_vel'] = 2  # the robot and the recorder
+    if dynamic:
+        expected['clock'] += 1  # the world
+        expected['odom'] += 1
+        expected['scan'] = 3  # the planner, the controller and the recorder
     return expected
 
 
@@ -569,8 +599,9 @@ def start_graph(monitor: MissionMonitor, args: argparse.Namespace, out: Path) ->
     for spec in node_specs(args, out):
         graph.start(**spec)
     monitor.wait_for_graph(timeout=60.0)
-    monitor.wait_for_subscribers(expected_subscribers(args.cmd_vel), timeout=30.0)
-    monitor.wait_for_matches(publishers_that_matter(args.cmd_vel), timeout=30.0)
+    dynamic = args.dynamic is not None
+    monitor.wait_for_subscribers(expected_subscribers(args.cmd_vel, dynamic), timeout=30.0)
+    monitor.wait_for_matches(publishers_that_matter(args.cmd_vel, dynamic), timeout=30.0)
     # the navigator plans from the robot's odometry: sim time runs from here, the robot at
     # rest at its start (the controller commands zero without a plan)
     monitor.unpause()
@@ -629,13 +660,19 @@ def add_report(summary: dict[str, Any], args: argparse.Namespace, out: Path, sta
     if not ((bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap'))):
         return status
     from wmr_sim.bag import BagError
-    from wmr_sim.report import read_mission, summarize, write_report
+    from wmr_sim.report import dynamic_summary, read_mission, summarize, write_report
+    from wmr_sim.scenario import load_scenario
 
     try:
         if args.no_plots:
-            report = summarize(read_mission(bag, args.namespace))
+            data = read_mission(bag, args.namespace)
+            report = summarize(data)
+            if args.dynamic:
+                data.scenario = load_scenario(args.dynamic)
+                report.update(dynamic_summary(data))
         else:
-            report = write_report(bag, out / 'plots', namespace=args.namespace)
+            report = write_report(bag, out / 'plots', scenario=args.dynamic,
+                                  namespace=args.namespace)
     except BagError as error:
         progress(f'report failed: {error}')
         if status == EXIT_OK:
@@ -651,6 +688,17 @@ def add_report(summary: dict[str, Any], args: argparse.Namespace, out: Path, sta
         summary['final_position'] = [round(final['x'], 4), round(final['y'], 4)]
         summary['final_distance'] = round(math.dist((final['x'], final['y']), args.goal), 4)
     summary['plots'] = None if args.no_plots else str(out / 'plots')
+    if args.dynamic:
+        for key in ('collisions', 'contacts', 'replans', 'replan_attempts', 'replan_reasons',
+                    'replanning_time', 'stops', 'min_clearance_dynamic'):
+            summary[key] = report.get(key)
+        if summary['collisions']:
+            first = summary['contacts'][0]
+            summary['error'] = (f"contact: the world reported {summary['collisions']} "
+                                f"contact(s), the first at t={first['time']:.2f} s with "
+                                + ('the map' if first['kind'] == 'static' else
+                                   f"dynamic obstacle {first['obstacle']}"))
+            return EXIT_TIMEOUT if status == EXIT_OK else status
     # null: no obstacle cell in the recorded map, nothing to collide with
     clearance = summary['min_clearance']
     if summary['reached'] and clearance is not None and clearance <= 0.0:
@@ -684,6 +732,7 @@ def main(argv: list[str] | None = None) -> int:
         'map': args.map, 'start': list(args.start), 'goal': list(args.goal),
         'real_time_factor': args.real_time_factor, 'namespace': args.namespace,
         'cmd_vel': args.cmd_vel, 'number_of_replans': None,
+        **({'dynamic': args.dynamic} if args.dynamic else {}),
     }
     status = EXIT_OK
     graph = NodeGraph(out / 'logs', domain_id=domain_id, namespace=args.namespace)
@@ -738,6 +787,13 @@ def print_summary(summary: dict[str, Any], out: Path) -> None:
         f"{summary.get('final_position')}, {_fmt(summary.get('final_distance'), 'm')} "
         'from the goal',
         f"  min clearance   {_fmt(summary['min_clearance'], 'm')} (driven trajectory vs. the map)",
+        *([f"  dynamic         {summary.get('collisions')} contact(s), min clearance "
+           f"{_fmt(summary.get('min_clearance_dynamic'), 'm')} to the scenario's obstacles, "
+           f"{summary.get('replans')} replan(s)"
+           + ('' if not summary.get('replanning_time') else
+              f" (median {summary['replanning_time']['median'] * 1000:.1f} ms, max "
+              f"{summary['replanning_time']['max'] * 1000:.1f} ms)")
+           + f", {summary.get('stops')} monitor stop(s)"] if summary.get('dynamic') else []),
         f"  wall time       {summary['wall_time']:.1f} s at real-time factor "
         f"{summary['real_time_factor']:g}",
         f"  bag             {summary['bag']}",

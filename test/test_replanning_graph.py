@@ -140,8 +140,10 @@ def test_a_disc_on_the_route_is_layered_and_replanned_round(graph, ros_probe, tm
                == (event.header.stamp.sec, event.header.stamp.nanosec))
     line = shapely.LineString([(p.pose.position.x, p.pose.position.y) for p in new.poses])
     assert line.distance(shapely.Point(DISC[:2])) >= DISC[2] + PLANNER_RADIUS - 0.05
-    (x0, y0), (x1, y1) = line.coords[0], line.coords[-1]
-    assert (x0, y0) == pytest.approx(START) and (x1, y1) == pytest.approx(GOAL)
+    # without its first point (the robot's position): it ends at the goal
+    assert line.coords[-1] == pytest.approx(GOAL)
+    assert shapely.LineString([START, line.coords[0]]).distance(
+        shapely.Point(DISC[:2])) >= DISC[2] + PLANNER_RADIUS - 0.05
     # the same layer, no period: no further attempt
     assert len(events.messages) == 1
 

@@ -6,7 +6,8 @@ owned by the planner node (``PlannerNode.replanning``):
 - ``scan`` (sensor_msgs/LaserScan, the world's, frame ``base_link`` at the centre of the
   robot) updates the obstacle layer at the robot's pose *at the scan's stamp*, taken from the
   ``odom`` it keeps by stamp (``map`` and ``odom`` coincide in the simulator, so the odometry
-  pose is the map pose; a scan with no odometry at or shortly before its stamp is skipped);
+  pose is the map pose; a scan waits briefly for the odometry of its stamp, and is skipped
+  without one);
 - the layer is published on ``planner/obstacle_layer`` (nav_msgs/OccupancyGrid with the
   static map's geometry: 100 where a scan marked a cell, 0 elsewhere) whenever it changes;
   ``map`` stays the static map;
@@ -16,7 +17,8 @@ owned by the planner node (``PlannerNode.replanning``):
   ``replan_period`` of sim time has passed, it replans from the robot's pose to the route's
   goal on the static map plus the layer, inflated alike, with the node's default planner,
   the colony warm-started from the previous replan's pheromone (``replan_warm_start``), and
-  sends the plan on ``waypoints`` and ``plan``. Every attempt is published on
+  sends the plan on ``waypoints`` and ``plan`` without its first point (where the robot was
+  when planning began: it has driven on since). Every attempt is published on
   ``planner/replans`` (wmr_msgs/ReplanEvent: reason, success, planning time, counts); a
   failed one (e.g. no path while an obstacle closes the only way) keeps the current route,
   and the controller's collision monitor holds the robot.
@@ -51,7 +53,7 @@ from wmr_planner.result import Budget
 __all__ = ['Replanning']
 
 ODOM_KEPT = 200  # odometry poses kept by stamp (2 s at the mission's 100 Hz)
-ODOM_LAG = 100_000_000  # [ns] a scan uses the latest odometry at most this much older
+ODOM_WAIT = 0.2  # [s] wall time a scan waits for the odometry of its stamp
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ROUTES = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -120,13 +122,23 @@ class Replanning:
                 self.poses.popitem(last=False)
 
     def pose_at(self, stamp: int) -> tuple[float, float, float] | None:
-        """The odometry pose at ``stamp`` [ns], or the latest one at most ODOM_LAG before."""
-        with self.lock:
-            pose = self.poses.get(stamp)
+        """The odometry pose at ``stamp`` [ns]; None when there is none.
+
+        The world casts each scan from the odometry of its stamp, but the scan can arrive
+        before that odometry does (two publishers): it is waited for up to ODOM_WAIT of wall
+        time (the odometry callback runs on another executor thread). Placing a scan at the
+        odometry one tick older puts the echoes 6 cm off at 6 m/s, which marks the free cells
+        in front of every wall the scan sees."""
+        deadline = time.monotonic() + ODOM_WAIT
+        while True:
+            with self.lock:
+                pose = self.poses.get(stamp)
+                newest = next(reversed(self.poses), None)
             if pose is not None:
                 return pose
-            earlier = [t for t in self.poses if stamp - ODOM_LAG <= t <= stamp]
-            return self.poses[max(earlier)] if earlier else None
+            if (newest is not None and newest > stamp) or time.monotonic() > deadline:
+                return None  # it will not come (dropped, or from another clock)
+            time.sleep(0.001)
 
     def latest_pose(self) -> tuple[int, tuple[float, float, float]] | None:
         """(stamp [ns], pose) of the newest odometry, or None."""
@@ -173,7 +185,7 @@ class Replanning:
         stamp = stamp_ns(message.header.stamp)
         pose = self.pose_at(stamp)
         if pose is None:
-            self.node.get_logger().warning('scan without odometry at its stamp; skipped',
+            self.node.get_logger().warning('scan without odometry of its stamp; skipped',
                                            throttle_duration_sec=5.0)
             return
         try:
@@ -235,9 +247,13 @@ class Replanning:
         event.length = plan.length
         event.replans = self.replans
         orientation = self.goal_orientation or self.messages.Quaternion(w=1.0)
-        path = self.messages.path_message(plan.points, orientation, to_time(stamp))
+        # without its first point, the robot's position when planning began: the robot drove
+        # on meanwhile (at 6 m/s, 0.6 m per 0.1 s of sim time; a 25 ms plan is 0.1 s at the
+        # mission's real-time factor 4) and a controller given that point would turn back
+        points = plan.points[1:] if len(plan.points) > 1 else plan.points
+        path = self.messages.path_message(points, orientation, to_time(stamp))
         self.sent.add(stamp)
-        replanner.set_route(plan.points)
+        replanner.set_route(points)
         replanner.planned(stamp / NS)
         node.plan_publisher.publish(path)
         node.waypoints_publisher.publish(path)
