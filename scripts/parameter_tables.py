@@ -27,6 +27,7 @@ from wmr_sim.parameters import (
     RECORD_PARAMETERS,
     REPLAY_PARAMETERS,
     ROBOT_PARAMETERS,
+    WORLD_PARAMETERS,
 )
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -45,6 +46,8 @@ TABLES: dict[str, tuple[str, tuple[ParameterTable, ...], tuple[str, ...]]] = {
     'controller': ('docs/architecture.md', (CONTROLLER_PARAMETERS,), FULL),
     'navigator-readme': ('README.md', (NAVIGATOR_PARAMETERS,), SHORT),
     'navigator': ('docs/architecture.md', (NAVIGATOR_PARAMETERS,), FULL),
+    'world-readme': ('README.md', (WORLD_PARAMETERS,), SHORT),
+    'world': ('docs/architecture.md', (WORLD_PARAMETERS,), FULL),
 }
 
 END = '<!-- end of parameter table -->'

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -108,3 +109,38 @@ def test_twenty_seeded_dynamic_scenarios_reached_and_never_touched(tmp_path) -> 
     assert len(reached) >= 19, f'{report}\nfailed runs: {failed}'
     # the world's own count agrees with the independent check (no contact anywhere)
     assert all(run['summary'].get('collisions') == 0 for run in runs), report
+
+
+def readme_dynamic_command() -> list[str]:
+    from test_readme_commands import readme_commands
+
+    (command,) = [c for c in readme_commands()
+                  if c.startswith('python scripts/mission.py --dynamic')]
+    return shlex.split(command)
+
+
+@pytest.mark.parametrize('scenario', ['blocker', 'walker', 'door'])
+def test_shipped_scenarios_on_the_thesis_map_as_the_readme_runs_them(
+        ros_domain: int, tmp_path: Path, scenario: str) -> None:
+    """The README's command as written (the blocker), and the same with the other two."""
+    from wmr_planner.maps import thesis_scenario
+
+    args = readme_dynamic_command()
+    args[args.index('--dynamic') + 1] = f'data/scenarios/{scenario}.yaml'
+    out = tmp_path / 'run'
+    done = subprocess.run([sys.executable, *args[1:], '--out', str(out), '--no-plots'],
+                          cwd=REPO_ROOT, env=dict(os.environ, ROS_DOMAIN_ID=str(ros_domain)),
+                          capture_output=True, text=True, timeout=600)
+    summary = json.loads((out / 'summary.json').read_text())
+    assert done.returncode == 0 and summary['reached'], done.stdout[-3000:] + done.stderr[-2000:]
+    for key in ('collisions', 'replans', 'replanning_time', 'stops', 'min_clearance_dynamic',
+                'min_clearance'):
+        assert key in summary, key
+    occupancy = thesis_scenario().occupancy
+    times, positions = recorded_odometry(out / 'bag')
+    truth = clearances(times, positions, REPO_ROOT / 'data' / 'scenarios' / f'{scenario}.yaml',
+                       occupancy.data >= 65, occupancy.resolution, occupancy.origin)
+    assert truth.touched(ROBOT_RADIUS + truth.sampling_slack) == []
+    assert summary['collisions'] == 0
+    assert summary['min_clearance_dynamic'] == pytest.approx(truth.dynamic_min, abs=1e-9)
+    assert summary['replans'] >= 1 and summary['replanning_time']['max'] > 0.0

@@ -43,6 +43,9 @@ COVERED = {
         'test_readme_control.py::test_reproduction_command_and_table_match_the_code',
     'python scripts/mission.py --map data/maps/warehouse.yaml --start -12 20 --goal 12 -20':
         'test_mission_warehouse.py::test_warehouse_mission_as_written',
+    'python scripts/mission.py --dynamic data/scenarios/blocker.yaml':
+        'test_dynamic_missions.py::'
+        'test_shipped_scenarios_on_the_thesis_map_as_the_readme_runs_them',
     'python scripts/reproduce_thesis.py planner --json planner_runs.json --plots planner_plots':
         'test_readme_commands.py::test_planner_reproduction_command_as_written',
     "install/wmr_sim/lib/wmr_sim/record --ros-args -p output:=runs/demo/bag "

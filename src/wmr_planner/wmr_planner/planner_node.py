@@ -256,7 +256,7 @@ class PlannerNode(Node):
         self.odom_subscription = self.create_subscription(
             Odometry, 'odom', self.odom_callback, 10,
             callback_group=MutuallyExclusiveCallbackGroup())
-        self.replanning = Replanning(self, self.config.replan)
+        self.replanning = Replanning(self, self.config.replan, path_message, occupancy_message)
         self.plan_service = self.create_service(
             PlanPath, 'plan_path', self.plan_path_callback, qos_profile=SERVICE_QOS,
             callback_group=ReentrantCallbackGroup())

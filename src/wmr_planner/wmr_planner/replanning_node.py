@@ -32,9 +32,11 @@ import math
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -53,6 +55,7 @@ from wmr_planner.result import Budget
 __all__ = ['Replanning']
 
 ODOM_KEPT = 200  # odometry poses kept by stamp (2 s at the mission's 100 Hz)
+MAP_FRAME = 'map'
 ODOM_WAIT = 0.2  # [s] wall time a scan waits for the odometry of its stamp
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -69,12 +72,14 @@ def warm_up_layer() -> None:
 class Replanning:
     """Scan, odometry and route in; obstacle layer, replans and their events out."""
 
-    def __init__(self, node: Any, config: ReplanConfig) -> None:
-        from wmr_planner import planner_node as messages  # its message helpers (no cycle:
-        # the node module is loaded by the time it builds this)
-
+    def __init__(self, node: Any, config: ReplanConfig, path_message: Callable[..., Path],
+                 occupancy_message: Callable[..., OccupancyGridMsg]) -> None:
+        """``node``: the planner node (its own map, configuration, plan and waypoints
+        publishers, stop flag); ``path_message(points, goal_orientation, stamp)`` and
+        ``occupancy_message(occupancy, data, stamp)``: its message builders."""
         self.node = node
-        self.messages = messages
+        self.path_message = path_message
+        self.occupancy_message = occupancy_message
         self.config = config
         self.lock = threading.Lock()
         self.replanner: Replanner | None = None
@@ -207,8 +212,7 @@ class Replanning:
     # ------------------------------------------------------------------ outputs
     def publish_layer(self, replanner: Replanner, stamp) -> None:
         data = np.where(replanner.layer.overlay, 100, 0).astype(np.int8)
-        self.layer_publisher.publish(self.messages.occupancy_message(replanner.static, data,
-                                                                     stamp))
+        self.layer_publisher.publish(self.occupancy_message(replanner.static, data, stamp))
 
     def replan(self, replanner: Replanner, reason: str, pose, stamp: int) -> None:
         node, config = self.node, self.node.config
@@ -220,7 +224,7 @@ class Replanning:
         event = ReplanEvent(reason=reason, attempts=self.attempts, warm_start=warm is not None,
                             blocked_distance=block.distance if block is not None else -1.0)
         event.header.stamp = to_time(stamp)
-        event.header.frame_id = self.messages.MAP_FRAME
+        event.header.frame_id = MAP_FRAME
         began = time.perf_counter()
         try:
             grid = replanner.planning_grid(pose[:2])
@@ -246,12 +250,12 @@ class Replanning:
         event.succeeded = True
         event.length = plan.length
         event.replans = self.replans
-        orientation = self.goal_orientation or self.messages.Quaternion(w=1.0)
+        orientation = self.goal_orientation or Quaternion(w=1.0)
         # without its first point, the robot's position when planning began: the robot drove
         # on meanwhile (at 6 m/s, 0.6 m per 0.1 s of sim time; a 25 ms plan is 0.1 s at the
         # mission's real-time factor 4) and a controller given that point would turn back
         points = plan.points[1:] if len(plan.points) > 1 else plan.points
-        path = self.messages.path_message(points, orientation, to_time(stamp))
+        path = self.path_message(points, orientation, to_time(stamp))
         self.sent.add(stamp)
         replanner.set_route(points)
         replanner.planned(stamp / NS)
