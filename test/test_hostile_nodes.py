@@ -301,7 +301,8 @@ def test_signals_at_start_up_and_while_running_exit_0(graph, ros_probe, tmp_path
              ('wmr_control', 'controller', 'controller', {'use_sim_time': True}),
              ('wmr_control', 'navigator', 'navigator', {'use_sim_time': True}),
              ('wmr_sim', 'record', 'record', {'output': 'OUT'}),
-             ('wmr_sim', 'replay', 'replay', {'bag': str(bag), 'loop': True})]
+             ('wmr_sim', 'replay', 'replay', {'bag': str(bag), 'loop': True}),
+             ('wmr_sim', 'world', 'world', {'use_sim_time': True})]
     for round_, running in enumerate((0.0, 4.0)):  # [s] of work before the signal
         started = []
         for package, executable, name, parameters in specs:
@@ -412,8 +413,11 @@ def test_d9_replay_plays_up_to_a_corrupt_chunk_then_exits_1(graph, ros_probe, tm
     ('record', {'discovery_period': 10.000001}, 'discovery_period must be in [0.01, 10] s'),
     ('controller', {'odom_timeout': 60.000001}, 'odom_timeout must be in [0.01, 60] s (sim)'),
     ('navigator', {'planner_timeout': 0.09}, 'planner_timeout must be in [0.1, 3600] s (wall)'),
+    ('world', {'lidar.range_max': 1000.001}, 'lidar.range_max must be in [0.001, 1000] m'),
+    ('world', {'map_yaml': '/dev/zero'}, "map_yaml '/dev/zero'"),
+    ('world', {'scenario': 'EMPTY_DIR'}, 'is a directory'),
 ], ids=['dev-zero', 'empty-dir', 'rate', 'output', 'discovery', 'odom-timeout',
-        'planner-timeout'])
+        'planner-timeout', 'world-range', 'world-map', 'world-scenario'])
 def test_bad_start_up_inputs_are_one_line_and_exit_2(graph, ros_probe, tmp_path, executable,
                                                      parameters, message) -> None:
     (tmp_path / 'empty').mkdir()
