@@ -21,9 +21,9 @@ def test_quick_benchmark_prints_warm_and_cold_and_neither_beats_astar() -> None:
                            '--quick'], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert 'Closing note: warm / cold median replanning time' in done.stdout
-    sections = done.stdout.split('\n\n')[1:]
-    assert len(sections) == 3  # two maps and the closing note
-    for section in sections[:2]:
+    sections = [part for part in done.stdout.split('\n\n') if 'astar (baseline)' in part]
+    assert len(sections) == 2  # the two small maps
+    for section in sections:
         astar = float(re.search(r'astar \(baseline\):.*raw +([\d.]+) m', section).group(1))
         for kind in ('cold', 'warm'):
             raw = float(re.search(rf'{kind} aco .*raw +([\d.]+) m', section).group(1))

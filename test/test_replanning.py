@@ -151,3 +151,18 @@ def test_the_period_replans_without_a_block_and_nothing_without_a_route() -> Non
     assert replanner.decide(9.0, (2.0, 5.0)) is None
     with pytest.raises(ValueError, match='period'):
         Replanner(room(), 0.6, period=-1.0)
+
+
+def test_clearing_the_layer_forgets_every_mark_until_the_next_scan() -> None:
+    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=0.0)
+    replanner.set_route(ROUTE, now=0.0)
+    scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))
+    assert replanner.route_block((2.0, 5.0)) is not None
+    replanner.planned(0.1)
+    replanner.clear_layer()
+    assert not replanner.layer.overlay.any()
+    assert replanner.planning_grid() is replanner._static_grid
+    assert replanner.route_block((2.0, 5.0)) is None
+    update = scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))  # still there: marked again
+    assert update.changed is not None
+    assert replanner.decide(0.2, (2.0, 5.0)) == BLOCKED

@@ -150,6 +150,12 @@ class Replanner:
             self.changed_since_plan = True
         return update
 
+    def clear_layer(self) -> None:
+        """Forget every mark (Nav2's ClearCostmap recovery, after a replan found no way):
+        the next scan marks again what is there now, and counts as a change."""
+        self.layer.reset()
+        self._grid = None
+
     def reset(self) -> None:
         """Forget the layer (e.g. sim time went back)."""
         self.layer.reset()

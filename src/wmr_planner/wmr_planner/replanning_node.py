@@ -20,8 +20,9 @@ owned by the planner node (``PlannerNode.replanning``):
   sends the plan on ``waypoints`` and ``plan`` without its first point (where the robot was
   when planning began: it has driven on since). Every attempt is published on
   ``planner/replans`` (wmr_msgs/ReplanEvent: reason, success, planning time, counts); a
-  failed one (e.g. no path while an obstacle closes the only way) keeps the current route,
-  and the controller's collision monitor holds the robot.
+  failed one (e.g. no path while an obstacle closes the only way) keeps the current route
+  (the controller's collision monitor holds the robot) and clears the layer, as Nav2's
+  ClearCostmap recovery does: the next scans mark again what is there now.
 
 Nothing happens until a scan arrives: without one the planner behaves exactly as before.
 """
@@ -240,7 +241,12 @@ class Replanning:
             event.error = str(error)
             event.replans = self.replans
             self.events_publisher.publish(event)
-            node.get_logger().warning(f'replan ({reason}) failed, keeping the route: {error}',
+            # Nav2's ClearCostmap recovery: marks the scans can no longer clear (an obstacle
+            # gone from where no beam now passes, e.g. a door seen from along its wall) may be
+            # what blocks every way; the next scans mark again what is there now
+            replanner.clear_layer()
+            node.get_logger().warning(f'replan ({reason}) failed, keeping the route and '
+                                      f'clearing the obstacle layer: {error}',
                                       throttle_duration_sec=2.0)
             return
         event.planning_time = time.perf_counter() - began
