@@ -140,3 +140,19 @@ def test_a_stale_scan_stops_and_a_new_plan_releases_a_held_stop(controller) -> N
     assert step(controller, 1.6)[2].monitor_reason == 'held'
     controller.waypoints_callback(route([(0.0, 0.0), (0.0, 10.0)], 1.6))  # a new plan
     assert step(controller, 1.61)[2].monitor_reason in ('clear', 'turning in place')
+
+
+def test_a_scan_is_seen_from_where_the_robot_is_now(controller) -> None:
+    """Base-shift correction: an obstacle 0.5 m ahead when scanned is 0.5 m to the right once
+    the robot has turned left by 90 degrees: out of the zones (0.35 m half-width)."""
+    controller.odom_callback(odom(0.0, 0.0, 0.0, 0.02))
+    controller.scan_callback(scan(0.02, 0.5))
+    controller.odom_callback(odom(0.0, 0.0, math.pi / 2, 0.03))
+    controller.waypoints_callback(route([(0.0, 0.0), (0.0, 10.0)], 0.03))
+    left, right, state = step(controller, 0.04)
+    assert state.monitor_action == ControllerState.MONITOR_NONE, state.monitor_reason
+    assert left > 0.0 and right > 0.0
+    # and once it faces the obstacle again, it stops
+    controller.odom_callback(odom(0.0, 0.0, 0.0, 0.05))
+    controller.waypoints_callback(route([(0.0, 0.0), (10.0, 0.0)], 0.05))
+    assert step(controller, 0.06)[2].monitor_reason == 'stop zone'

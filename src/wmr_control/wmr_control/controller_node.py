@@ -36,8 +36,10 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import OrderedDict
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
@@ -87,6 +89,11 @@ class ControllerNode(Node):
         self.scheduler = StepScheduler(self._period_ns(), values['odom_timeout'])
         self.monitor = CollisionMonitor(collision_monitor_params(values))
         self._scan_seen = False  # the monitor filters from the first scan on
+        # the latest scan's points in odom (= map) and its stamp [s]: re-expressed in the
+        # robot's frame at every control step (Nav2's base_shift_correction), so a late scan
+        # is not read as if the robot had not moved or turned since
+        self._scan_world: tuple[np.ndarray, float] | None = None
+        self._odom_poses: OrderedDict[int, tuple[float, float, float]] = OrderedDict()
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -151,6 +158,9 @@ class ControllerNode(Node):
             stamp = self.get_clock().now().nanoseconds
         self.scheduler.odometry(stamp)
         self._pose = (position.x, position.y, theta)
+        self._odom_poses[stamp] = self._pose
+        while len(self._odom_poses) > 200:
+            self._odom_poses.popitem(last=False)
         if self._pending_plan is not None:
             (plan, stamp), self._pending_plan = self._pending_plan, None
             self._set_plan(plan, stamp)
@@ -202,6 +212,9 @@ class ControllerNode(Node):
         stamp = stamp_ns(message.header.stamp)
         if stamp == 0:
             stamp = self.get_clock().now().nanoseconds
+        pose = self._odom_poses.get(stamp, self._pose)  # the scan's own pose if known
+        if pose is None:
+            return  # no odometry yet: nowhere to put the points
         try:
             points = scan_points(message.ranges, message.angle_min, message.angle_increment,
                                  message.range_min, message.range_max)
@@ -209,7 +222,22 @@ class ControllerNode(Node):
         except ValueError as error:
             self.get_logger().warning(f'ignoring a scan: {error}', throttle_duration_sec=5.0)
             return
+        x, y, theta = pose
+        c, s = math.cos(theta), math.sin(theta)
+        self._scan_world = (np.column_stack((x + c * points[:, 0] - s * points[:, 1],
+                                             y + s * points[:, 0] + c * points[:, 1])),
+                            stamp * 1e-9)
         self._scan_seen = True
+
+    def _scan_in_base(self) -> None:
+        """Hand the monitor the latest scan as seen from the robot's pose now."""
+        if self._scan_world is None or self._pose is None:
+            return
+        world, stamp = self._scan_world
+        x, y, theta = self._pose
+        c, s = math.cos(theta), math.sin(theta)
+        dx, dy = world[:, 0] - x, world[:, 1] - y
+        self.monitor.scan_received(np.column_stack((c * dx + s * dy, -s * dx + c * dy)), stamp)
 
     def _set_plan(self, plan: list[tuple[float, float]], stamp: Any) -> None:
         if self._pose is None and plan:
@@ -255,6 +283,7 @@ class ControllerNode(Node):
         left, right = float(step.command.left), float(step.command.right)
         action, reason = Action.NONE, 'off'
         if self._scan_seen and self.parameters['collision_monitor.enabled']:
+            self._scan_in_base()
             filtered = self.monitor.filter(WheelCommand(left, right), now.nanoseconds * 1e-9)
             left, right = float(filtered.command[0]), float(filtered.command[1])
             action, reason = filtered.action, filtered.reason
