@@ -166,3 +166,16 @@ def test_clearing_the_layer_forgets_every_mark_until_the_next_scan() -> None:
     update = scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))  # still there: marked again
     assert update.changed is not None
     assert replanner.decide(0.2, (2.0, 5.0)) == BLOCKED
+
+
+def test_a_robot_too_close_to_a_wall_plans_from_the_nearest_free_cell() -> None:
+    replanner = Replanner(room(), robot_radius=0.6, layer=LAYER, period=0.0)
+    grid = replanner.planning_grid()
+    assert replanner.free_start(grid, (5.0, 5.0)) == (5.0, 5.0)  # free: itself
+    # 0.3 m from the bottom wall (cells of row 0 end at y = 0.5): inside the 0.6 m inflation
+    start = replanner.free_start(grid, (5.1, 0.8))
+    cell = grid.world_to_cell(*start)
+    assert grid.is_free(cell) and not grid.is_free(grid.world_to_cell(5.1, 0.8))
+    # the nearest free centre: row 2 (centres 0.75 m from the wall's top), the same column
+    assert start == pytest.approx((5.25, 1.25))
+    assert replanner.free_start(grid, (5.1, 0.8), reach=0.2) is None

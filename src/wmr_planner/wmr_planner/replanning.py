@@ -206,6 +206,27 @@ class Replanner:
             self._new_blocked = np.zeros_like(self._static_grid.blocked)
         return self._new_blocked
 
+    @staticmethod
+    def free_start(grid: PlanningGrid, position: tuple[float, float],
+                   reach: float = 1.5) -> tuple[float, float] | None:
+        """Where to plan from: ``position`` when its cell is free on ``grid``, else the centre
+        of the nearest free cell within ``reach`` [m] (the robot came closer to an obstacle
+        than the planner's radius: it plans its way out), else None."""
+        cell = grid.world_to_cell(*position)
+        if grid.is_free(cell):
+            return position
+        cells = int(math.ceil(reach / grid.resolution))
+        best, best_distance = None, math.inf
+        for iy in range(cell[1] - cells, cell[1] + cells + 1):
+            for ix in range(cell[0] - cells, cell[0] + cells + 1):
+                if not grid.is_free((ix, iy)):
+                    continue
+                centre = grid.cell_to_world((ix, iy))
+                distance = math.dist(centre, position)
+                if distance <= reach and distance < best_distance:
+                    best, best_distance = centre, distance
+        return best
+
     # ------------------------------------------------------------------ decisions
     def route_block(self, position: tuple[float, float]) -> RouteBlock | None:
         """Where the rest of the route (from the robot's nearest point on it) first enters a

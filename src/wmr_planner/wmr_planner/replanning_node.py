@@ -231,7 +231,8 @@ class Replanning:
             grid = replanner.planning_grid(pose[:2])
             budget = Budget(config.max_planning_time, node.should_stop)
             prepare(grid, config.aco, budget)
-            plan = plan_path(grid, pose[:2], goal, planner=planner,
+            start = replanner.free_start(grid, pose[:2]) or pose[:2]
+            plan = plan_path(grid, start, goal, planner=planner,
                              params=config.params_for(planner), seed=self.attempts,
                              budget=budget, smooth_path=config.smooth,
                              shortcut=config.shortcut, warm_start=warm)
@@ -260,7 +261,8 @@ class Replanning:
         # without its first point, the robot's position when planning began: the robot drove
         # on meanwhile (at 6 m/s, 0.6 m per 0.1 s of sim time; a 25 ms plan is 0.1 s at the
         # mission's real-time factor 4) and a controller given that point would turn back
-        points = plan.points[1:] if len(plan.points) > 1 else plan.points
+        moved = tuple(start) != tuple(pose[:2])  # then the first point leads out: keep it
+        points = plan.points[1:] if len(plan.points) > 1 and not moved else plan.points
         path = self.path_message(points, orientation, to_time(stamp))
         self.sent.add(stamp)
         replanner.set_route(points)
