@@ -1,7 +1,7 @@
 """wmr_planner.abstraction: the cluster graph against networkx on small maps.
 
 Arc costs are checked against networkx's Dijkstra on the cluster's own cells (the same
-8-connected, no-corner-cutting graph built independently in test_astar.networkx_grid),
+8-connected, no-corner-cutting graph built independently in support.references.networkx_grid),
 connectivity and graph distances against the whole grid's.
 """
 
@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
-from test_astar import networkx_grid
 
 from wmr_planner.abstraction import cluster_graph, insert_endpoints, refine
 from wmr_planner.errors import PlannerTimedOut
 from wmr_planner.grid import PlanningGrid, path_length
 from wmr_planner.maps import office_floor
 from wmr_planner.result import Budget
+
+from support.references import networkx_grid
 
 pytestmark = pytest.mark.unit
 

@@ -15,26 +15,9 @@ from wmr_planner.grid import PlanningGrid
 from wmr_planner.maps import load_movingai_map, load_movingai_scenarios
 from wmr_planner.result import Budget
 
+from support.references import networkx_grid
+
 MOVINGAI = REPO_ROOT / 'data' / 'movingai'
-
-
-def networkx_grid(blocked: np.ndarray) -> nx.Graph:
-    """The 8-connected grid graph built independently: weights 1 and sqrt(2), no corner cutting."""
-    height, width = blocked.shape
-    graph = nx.Graph()
-    for y in range(height):
-        for x in range(width):
-            if blocked[y, x]:
-                continue
-            graph.add_node((x, y))
-            for dx, dy in [(1, 0), (0, 1), (1, 1), (-1, 1)]:
-                nx_, ny = x + dx, y + dy
-                if not (0 <= nx_ < width and 0 <= ny < height) or blocked[ny, nx_]:
-                    continue
-                if dx and dy and (blocked[y, nx_] or blocked[ny, x]):
-                    continue
-                graph.add_edge((x, y), (nx_, ny), weight=math.hypot(dx, dy))
-    return graph
 
 
 def assert_valid_path(grid: PlanningGrid, cells: np.ndarray, start, goal) -> None:

@@ -9,7 +9,6 @@ import sys
 import networkx as nx
 import numpy as np
 import pytest
-from test_astar import networkx_grid
 
 from wmr_planner.errors import InvalidMap, PlannerTimedOut
 from wmr_planner.grid import (
@@ -22,6 +21,8 @@ from wmr_planner.grid import (
     path_length,
 )
 from wmr_planner.result import Budget
+
+from support.references import networkx_grid
 
 CORE_MODULES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
                 'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',
