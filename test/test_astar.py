@@ -85,8 +85,14 @@ def wall_grid(size: int = 120) -> PlanningGrid:
 
 
 def test_max_iterations_limits_expansions() -> None:
-    with pytest.raises(NoValidPath, match='max_iterations=50 expansions'):
-        astar.plan(wall_grid(), (0, 0), (0, 119), params=astar.AstarParams(max_iterations=50))
+    needed = astar.plan(wall_grid(), (0, 0), (0, 119)).iterations
+    assert needed >= 2
+    with pytest.raises(NoValidPath, match=f'max_iterations={needed - 1} expansions'):
+        astar.plan(wall_grid(), (0, 0), (0, 119),
+                   params=astar.AstarParams(max_iterations=needed - 1))
+    result = astar.plan(wall_grid(), (0, 0), (0, 119),
+                        params=astar.AstarParams(max_iterations=needed))
+    assert result.iterations == needed
 
 
 def test_time_budget_and_stop_callable() -> None:
@@ -100,3 +106,89 @@ def test_start_equals_goal() -> None:
     grid = PlanningGrid.from_lethal(np.zeros((3, 3), dtype=bool))
     result = astar.plan(grid, (1, 1), (1, 1))
     assert result.length == 0.0 and result.cells.tolist() == [[1, 1]]
+
+
+def rooms_case(rng: np.random.Generator):
+    """A floor of rooms (walls with door gaps), furniture blocks and open halls: the long
+    straight and diagonal runs that jump point search scans, with forced neighbours at every
+    door and block corner."""
+    size = int(rng.integers(30, 61))
+    lethal = np.zeros((size, size), dtype=bool)
+    room = int(rng.integers(8, 16))
+    for wall in range(room, size, room):
+        lethal[wall, :] = True
+        lethal[:, wall] = True
+        for door in range(0, size, room):
+            width = int(rng.integers(1, 4))
+            at = door + int(rng.integers(1, max(room - width, 2)))
+            lethal[wall, at:at + width] = False
+            at = door + int(rng.integers(1, max(room - width, 2)))
+            lethal[at:at + width, wall] = False
+    for _ in range(int(rng.integers(0, 12))):
+        x, y = rng.integers(0, size, 2)
+        w, h = rng.integers(1, 5, 2)
+        lethal[y:y + h, x:x + w] = True
+    grid = PlanningGrid.from_lethal(lethal)
+    free = np.argwhere(~grid.blocked)
+    (sy, sx), (gy, gx) = free[rng.integers(0, len(free), 2)]
+    return grid, (int(sx), int(sy)), (int(gx), int(gy))
+
+
+def test_jump_point_search_equals_networkx_dijkstra_on_rooms_and_halls() -> None:
+    rng = np.random.default_rng(11)
+    solved = 0
+    for _ in range(120):
+        grid, start, goal = rooms_case(rng)
+        graph = networkx_grid(grid.blocked)
+        try:
+            expected = nx.dijkstra_path_length(graph, start, goal)
+        except nx.NetworkXNoPath:
+            with pytest.raises(NoValidPath, match='not reachable'):
+                astar.plan(grid, start, goal)
+            continue
+        result = astar.plan(grid, start, goal)
+        assert result.length == pytest.approx(expected, abs=1e-9), (start, goal)
+        assert_valid_path(grid, result.cells, start, goal)
+        solved += 1
+    assert solved > 80
+
+
+def walked_distance(free: np.ndarray, x: int, y: int, dx: int, dy: int) -> int:
+    """The jump distance by walking the line cell by cell (the definition the table stores):
+    k > 0 at the first cell entered with a free side cell whose cell behind is blocked,
+    else minus the free cells before the wall."""
+    height, width = free.shape
+
+    def is_free(cx, cy):
+        return 0 <= cx < width and 0 <= cy < height and free[cy, cx]
+
+    steps = 0
+    while is_free(x + dx, y + dy):
+        x, y = x + dx, y + dy
+        steps += 1
+        sides = ((0, 1), (0, -1)) if dx else ((1, 0), (-1, 0))
+        if any(is_free(x + sx, y + sy) and not is_free(x + sx - dx, y + sy - dy)
+               for sx, sy in sides):
+            return steps
+    return -steps
+
+
+def test_jump_distances_equal_a_walk_along_every_line() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        grid, _, _ = rooms_case(rng)
+        table = astar.jump_distances(grid)
+        free = ~grid.blocked
+        for direction, (dx, dy) in enumerate(astar.STRAIGHT):
+            expected = [walked_distance(free, x, y, dx, dy)
+                        for y in range(grid.height) for x in range(grid.width)]
+            got = table[direction].reshape(grid.height, grid.width)
+            assert np.array_equal(got[free], np.array(expected).reshape(got.shape)[free])
+        assert astar.jump_distances(grid) is table  # built once per grid
+        changed = PlanningGrid.from_lethal(~free | np.eye(grid.height, grid.width, dtype=bool))
+        assert astar.jump_distances(changed) is not table
+
+
+def test_a_budget_spent_on_the_jump_distances_times_out() -> None:
+    with pytest.raises(PlannerTimedOut, match='jump points of the map ran out of time'):
+        astar.plan(wall_grid(), (0, 0), (0, 119), budget=Budget(time_limit=0.0))

@@ -147,14 +147,20 @@ def plan_path(grid: PlanningGrid, start: tuple[float, float], goal: tuple[float,
 
 
 def prepare(grid: PlanningGrid, aco_params: aco.AcoParams | None = None,
-            budget: Budget | None = None) -> dict[str, float]:
-    """Build what requests on ``grid`` need and depends only on the map: its connected regions
-    and, when ``aco`` plans on its cluster graph there, that graph. Returns [s] per part."""
+            budget: Budget | None = None, *, jump_points: bool = True) -> dict[str, float]:
+    """Build what requests on ``grid`` need and depends only on the map: its connected regions,
+    A*'s jump distances (unless ``jump_points`` is false: a map only ``aco`` will plan on;
+    ``astar`` builds them at its first request) and, when ``aco`` plans on its cluster graph
+    there, that graph. Returns [s] per part."""
     aco_params = aco_params or aco.AcoParams()
     timings = {}
     began = time.perf_counter()
     grid.prepare(budget)
     timings['regions'] = time.perf_counter() - began
+    if jump_points:
+        began = time.perf_counter()
+        astar.jump_distances(grid, budget)
+        timings['jump points'] = time.perf_counter() - began
     if grid.cells > aco_params.max_grid_cells:
         began = time.perf_counter()
         cluster_graph(grid, aco_params.cluster_size, budget)

@@ -230,7 +230,7 @@ class Replanning:
         try:
             grid = replanner.planning_grid(pose[:2])
             budget = Budget(config.max_planning_time, node.should_stop)
-            prepare(grid, config.aco, budget)
+            prepare(grid, config.aco, budget, jump_points=planner == 'astar')
             start = replanner.free_start(grid, pose[:2]) or pose[:2]
             plan = plan_path(grid, start, goal, planner=planner,
                              params=config.params_for(planner), seed=self.attempts,
