@@ -57,8 +57,28 @@ def graph_distance(graph, endpoints) -> tuple[float, np.ndarray]:
 
 @pytest.mark.parametrize('seed', range(6))
 def test_arc_costs_are_exact_shortest_paths_inside_the_cluster(seed: int) -> None:
-    grid = random_grid(seed)
-    size = 8
+    assert_exact_arcs(random_grid(seed), 8)
+
+
+def serpentine_grid(size: int) -> PlanningGrid:
+    """Three clusters side by side; the middle one is a serpentine (walls on every other
+    column, open at alternate ends), so the way between its left and right entrances is about
+    size^2 / 2 cells long, far beyond the few cluster widths a straight crossing costs."""
+    lethal = np.zeros((size, 3 * size), dtype=bool)
+    for column in range(1, size - 1, 2):
+        lethal[:, size + column] = True
+        lethal[0 if column % 4 == 1 else size - 1, size + column] = False
+    return PlanningGrid.from_lethal(lethal)
+
+
+def test_arc_costs_are_exact_in_a_cluster_whose_paths_wind() -> None:
+    grid = serpentine_grid(16)
+    graph = cluster_graph(grid, 16)
+    assert graph.arc_cost.max() > 3 * 16 + 3  # longer than a bucket queue sized by the side
+    assert_exact_arcs(grid, 16)
+
+
+def assert_exact_arcs(grid: PlanningGrid, size: int) -> None:
     graph = cluster_graph(grid, size)
     whole = networkx_grid(grid.blocked)
     for u in range(graph.nodes):

@@ -33,7 +33,14 @@ from numba import njit
 from wmr_planner.colony import segment_is_free
 from wmr_planner.grid import SQRT2, PlanningGrid
 from wmr_planner.result import CLOCK_EVERY, Budget, spend
-from wmr_planner.search import HEAP_ENTRY, box_dijkstra, box_search, heap_pop, heap_push
+from wmr_planner.search import (
+    BUCKETS,
+    HEAP_ENTRY,
+    box_dijkstra,
+    box_search,
+    heap_pop,
+    heap_push,
+)
 
 __all__ = ['ClusterGraph', 'Endpoints', 'cluster_graph', 'insert_endpoints', 'refine']
 
@@ -333,7 +340,7 @@ def _build(grid: PlanningGrid, size: int, budget: Budget) -> ClusterGraph:
     g_cost, closed = np.empty(scratch), np.empty(scratch, dtype=np.uint8)
     is_target = np.zeros(scratch, dtype=np.uint8)
     labels, queue = np.empty(scratch, dtype=np.int64), np.empty(scratch, dtype=np.int64)
-    bucket_head = np.empty(3 * size + 3, dtype=np.int64)
+    bucket_head = np.empty(BUCKETS, dtype=np.int64)
     entry_cell, entry_next = np.empty(8 * scratch + 1, dtype=np.int64), \
         np.empty(8 * scratch + 1, dtype=np.int64)
     cluster, count = 0, 0

@@ -14,7 +14,7 @@ from numba import njit
 from wmr_planner.colony import COST, DX, DY
 from wmr_planner.grid import SQRT2
 
-__all__ = ['HEAP_ENTRY', 'box_dijkstra', 'box_search', 'heap_pop', 'heap_push', 'octile_to']
+__all__ = ['BUCKETS', 'HEAP_ENTRY', 'box_dijkstra', 'box_search', 'heap_pop', 'heap_push', 'octile_to']
 
 
 # The open list: a binary heap of (f, h, cell) entries packed 4 floats apart in one float64
@@ -152,36 +152,45 @@ def box_search(free, width, x0, y0, box_width, box_height, source, goal, is_targ
     return heap, expanded
 
 
+# Buckets of box_dijkstra's ring: a move costs at most sqrt(2) < 2 cells, so the costs in the
+# queue span the current bucket and the next two; a ring of four never wraps onto a live one.
+BUCKETS = 4
+
+
 @njit(cache=True, nogil=True)
 def box_dijkstra(free, width, x0, y0, box_width, box_height, source, is_target, targets,
                  g_cost, closed, bucket_head, entry_cell, entry_next):
     """:func:`box_search`'s Dijkstra (no goal) with a bucket queue: every move costs at least
     one cell, so with buckets one cell wide (bucket k holds costs in [k, k + 1)) a cell popped
     from the lowest non-empty bucket has its final cost (nothing in that bucket can lower it
-    further), and each push and pop is O(1) instead of O(log n) (Dial's algorithm).
+    further), and each push and pop is O(1) instead of O(log n) (Dial's algorithm). The
+    buckets are a ring of :data:`BUCKETS` (bucket k at ``k % BUCKETS``): a path inside a box
+    can wind far longer than the box is wide (a cluster of furniture), and a ring has no end
+    to run past.
 
-    ``bucket_head`` needs 3 * max(box side) + 3 entries, ``entry_cell``/``entry_next`` 8 per
-    box cell. Returns the number of cells expanded."""
+    ``bucket_head`` needs BUCKETS entries, ``entry_cell``/``entry_next`` 8 per box cell.
+    Returns the number of cells expanded."""
     cells = box_width * box_height
     for k in range(cells):
         g_cost[k] = np.inf
         closed[k] = 0
-    buckets = bucket_head.size
-    for k in range(buckets):
+    for k in range(BUCKETS):
         bucket_head[k] = -1
     local = (source // width - y0) * box_width + source % width - x0
     g_cost[local] = 0.0
     entry_cell[0], entry_next[0], bucket_head[0] = local, -1, 0
     entries = 1
+    queued = 1
     remaining = targets
     expanded = 0
     bucket = 0
-    while bucket < buckets:
-        entry = bucket_head[bucket]
+    while queued > 0:
+        entry = bucket_head[bucket % BUCKETS]
         if entry < 0:
             bucket += 1
             continue
-        bucket_head[bucket] = entry_next[entry]
+        bucket_head[bucket % BUCKETS] = entry_next[entry]
+        queued -= 1
         index = entry_cell[entry]
         if closed[index]:
             continue
@@ -209,8 +218,11 @@ def box_dijkstra(free, width, x0, y0, box_width, box_height, source, is_target, 
             tentative = g + COST[k]
             if tentative < g_cost[neighbour]:
                 g_cost[neighbour] = tentative
-                slot = int(tentative)
+                slot = int(tentative) % BUCKETS
                 entry_cell[entries], entry_next[entries] = neighbour, bucket_head[slot]
                 bucket_head[slot] = entries
                 entries += 1
+                queued += 1
     return expanded
+
+
