@@ -216,9 +216,11 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     assert not rejected.successful and 'does not exist' in rejected.reason
     rejected = set_parameter(ros_probe, parameters, 'max_cells', 399)  # the own map has 400
     assert not rejected.successful and 'exceeds max_cells=399' in rejected.reason
-    maze = np.zeros((300, 300), dtype=bool)
-    maze[150, :-2] = True  # A* must search half the map before it finds the gap
-    maze_request = request(start=(0.5, 0.5), goal=(0.5, 299.5), planner='astar',
+    # scattered obstacles: a forced neighbour at almost every cell, so even A* with jump
+    # points expands about 16,000 cells (a few ms) before it reaches the far corner
+    maze = np.random.default_rng(3).random((300, 300)) < 0.3
+    maze[0, 0] = maze[299, 299] = False
+    maze_request = request(start=(0.5, 0.5), goal=(299.5, 299.5), planner='astar',
                            grid_message=map_message(maze))
     solved = ros_probe.call(client, maze_request)  # the map is prepared once, then kept
     assert solved.error_code == codes.NONE, solved.error_msg

@@ -5,10 +5,15 @@ The same MAX-MIN ant system as :mod:`wmr_planner.aco`, on the nodes and arcs of 
 them) instead of the grid's cells, with the request's start and goal joined to it:
 
 1. **Transition**: from node u an ant moves along an arc to an unvisited node v with
-   probability proportional to ``tau[arc] ** alpha * (1 / (1 + detour)) ** beta``, where
-   ``detour = cost(arc) + h(v) - h(u) >= 0`` [cells] and ``h`` is the octile (or Euclidean)
-   distance to the goal, blind to obstacles: the heuristic says where the goal is, not how to
-   get there, so the colony decides the route. Pheromone lies on arcs (Dorigo's S-ACO).
+   probability proportional to ``tau[arc] ** alpha * (1 / (1 + detour / side)) ** beta``,
+   where ``detour = cost(arc) + h(v) - h(u) >= 0`` [cells], ``side`` the cluster size and
+   ``h`` the octile (or Euclidean) distance to the goal, blind to obstacles: the heuristic
+   says where the goal is, not how to get there, so the colony decides the route. Detours are
+   counted in cluster sides, the graph's own unit: counted in cells, a 3 cm map made every
+   detour 30x "longer" than a 1 m one and the ants so greedy that they all took the first
+   route the heuristic liked (on the 16M floor the colony ended at the graph's optimum on 21
+   of 30 far pairs; in cluster sides on 22, 0.07 % above it on average instead of 0.16 %).
+   Pheromone lies on arcs (Dorigo's S-ACO).
 2. **No revisits, dead ends**: as on the grid, a walk is a randomised depth-first search that
    steps back out of dead ends and reaches the goal whenever it is reachable.
 3. **Local search**: the tour is shortened by dynamic programming over its nodes, replacing any
@@ -95,7 +100,8 @@ def _tour_cost(tour_arc, n, arcs, starts, nodes, arc_cost, start_cost, goal_cost
 
 @njit(cache=True, nogil=True)
 def _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_cost, h, tau,
-          alpha, beta, rng, stamp, ant_id, tour_node, tour_arc, weights, options, work) -> int:
+          alpha, beta, detour_scale, rng, stamp, ant_id, tour_node, tour_arc, weights, options,
+          work) -> int:
     """One ant's depth-first walk from the start node to the goal node; returns the tour's
     node count (0: stuck). tour_arc[k] is the arc taken into tour_node[k]."""
     nodes = arc_first.size - 1
@@ -129,7 +135,7 @@ def _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_c
             cost = _arc_cost(a, arcs, starts, nodes, arc_cost, start_cost, goal_cost,
                              direct_cost)
             detour = max(cost + h[v] - h[u], 0.0)
-            weight = (1.0 / (1.0 + detour)) ** beta
+            weight = (1.0 / (1.0 + detour / detour_scale)) ** beta
             if alpha != 0.0:
                 weight *= tau[a] ** alpha
             weights[count] = weight
@@ -202,8 +208,8 @@ def _shorten_tour(tour_node, tour_arc, n, arc_first, arc_to, arc_cost, arc_rever
 
 @njit(cache=True, nogil=True)
 def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, start_arc_of,
-               goal_cost, direct_cost, h, tau, alpha, beta, ants, local_search, rng, stamp,
-               first_ant_id, tour_node, tour_arc, best_node, best_arc, weights, options,
+               goal_cost, direct_cost, h, tau, alpha, beta, detour_scale, ants, local_search, rng,
+               stamp, first_ant_id, tour_node, tour_arc, best_node, best_arc, weights, options,
                position, position_stamp, best, prev, via, out_node, out_arc, work, deadline):
     """All ants of one iteration. Returns (best length [cells] or inf, its node count,
     whether the clock passed ``deadline``: then the ants after the current one did not run)."""
@@ -215,8 +221,8 @@ def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, s
     for ant in range(ants):
         ant_id = first_ant_id + ant
         n = _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_cost, h,
-                  tau, alpha, beta, rng, stamp, ant_id, tour_node, tour_arc, weights, options,
-                  work)
+                  tau, alpha, beta, detour_scale, rng, stamp, ant_id, tour_node, tour_arc, weights,
+                  options, work)
         out_of_time = spend(work, 0, deadline)
         if n == 0:
             if out_of_time:
@@ -439,7 +445,8 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
         length, n, out_of_time = _iteration(
             graph.arc_first, graph.arc_to, graph.arc_cost, graph.arc_reverse,
             endpoints.start_to, endpoints.start_cost, start_arc_of, endpoints.goal_cost,
-            endpoints.direct_cost, h, tau, params.alpha, params.beta, params.ants,
+            endpoints.direct_cost, h, tau, params.alpha, params.beta,
+            float(graph.cluster_size), params.ants,
             params.local_search, rng, stamp, iteration * params.ants + 1, tour_node, tour_arc,
             best_node, best_arc, weights, options, position, position_stamp, best, prev, via,
             out_node, out_arc, work, budget.deadline)
