@@ -33,6 +33,8 @@ node) and the path's, never an array over the map's cells.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit
 
@@ -62,6 +64,9 @@ _EPS = 1e-9
 # The refined path's local search joins cells at most this many clusters apart along it: the
 # detours the graph forces are at its border crossings, a cluster or two long.
 REFINE_WINDOW = 4
+# The share of a request's time limit the colony leaves for what follows it (refinement,
+# local search, smoothing), so that the request as a whole keeps to its budget.
+FINISH_RESERVE = 0.2
 
 
 @njit(cache=True, nogil=True)
@@ -101,9 +106,11 @@ def _tour_cost(tour_arc, n, arcs, starts, nodes, arc_cost, start_cost, goal_cost
 @njit(cache=True, nogil=True)
 def _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_cost, h, tau,
           alpha, beta, detour_scale, rng, stamp, ant_id, tour_node, tour_arc, weights, options,
-          work) -> int:
+          work, deadline) -> int:
     """One ant's depth-first walk from the start node to the goal node; returns the tour's
-    node count (0: stuck). tour_arc[k] is the arc taken into tour_node[k]."""
+    node count (0: stuck; -1: the clock passed ``deadline`` on the way: one walk on a large
+    graph can wander for tens of milliseconds). tour_arc[k] is the arc taken into
+    tour_node[k]."""
     nodes = arc_first.size - 1
     arcs, starts = arc_to.size, start_to.size
     start, goal = nodes, nodes + 1
@@ -142,7 +149,9 @@ def _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_c
             options[count] = a
             total += weight
             count += 1
-        work[0] += count + 1
+        # a step weighs its options (a power each, ~30 ns) and draws one
+        if spend(work, 16 * (count + 1), deadline):
+            return -1
         if total <= 0.0:
             n -= 1  # dead end: step back, the node stays marked
             if n == 0:
@@ -222,7 +231,10 @@ def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, s
         ant_id = first_ant_id + ant
         n = _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_cost, h,
                   tau, alpha, beta, detour_scale, rng, stamp, ant_id, tour_node, tour_arc, weights,
-                  options, work)
+                  options, work, deadline)
+        if n < 0:
+            out_of_time = True
+            break
         out_of_time = spend(work, 0, deadline)
         if n == 0:
             if out_of_time:
@@ -437,8 +449,15 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
     stall = 0
     stop_reason = 'max_iterations'
     iterations = 0
+    # once it has a tour the colony stops FINISH_RESERVE of the budget early: refining the
+    # tour to the grid, its local search and the pheromone summary run after it, outside its
+    # clock reads (without a tour it may use all of the budget)
+    reserve_deadline = budget.deadline - (FINISH_RESERVE * budget.time_limit
+                                          if budget.time_limit is not None else 0.0)
     for iteration in range(params.max_iterations):
-        reason = budget.exhausted()
+        colony_deadline = reserve_deadline if np.isfinite(best_length) else budget.deadline
+        reason = budget.exhausted() or (
+            'time_limit' if time.perf_counter() > colony_deadline else None)
         if reason:
             stop_reason = reason
             break
@@ -449,7 +468,7 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
             float(graph.cluster_size), params.ants,
             params.local_search, rng, stamp, iteration * params.ants + 1, tour_node, tour_arc,
             best_node, best_arc, weights, options, position, position_stamp, best, prev, via,
-            out_node, out_arc, work, budget.deadline)
+            out_node, out_arc, work, colony_deadline)
         iterations += 1
         if n > 0 and params.local_search:
             n, heap = _corridor_search(best_node, best_arc, n, graph.node_cluster,
@@ -529,12 +548,21 @@ def _local_search(grid: PlanningGrid, cells: np.ndarray, budget: Budget,
     return tour[:m].copy()
 
 
+@njit(cache=True, nogil=True)
+def _largest_per_cluster(arc_first, node_cluster, tau, clusters):
+    """The largest ``tau`` on an arc leaving a node of each cluster (0 without one): one pass
+    over the arcs, run after the colony stops, so it is compiled (``np.maximum.at`` took 8 ms
+    of overrun on the 16M floor's graph)."""
+    per_cluster = np.zeros(clusters)
+    for node in range(arc_first.size - 1):
+        cluster = node_cluster[node]
+        for a in range(arc_first[node], arc_first[node + 1]):
+            if tau[a] > per_cluster[cluster]:
+                per_cluster[cluster] = tau[a]
+    return per_cluster
+
+
 def _cluster_pheromone(graph: ClusterGraph, tau: np.ndarray) -> np.ndarray:
     """(rows, columns) the largest pheromone on an arc leaving a node of each cluster."""
-    per_node = np.zeros(graph.nodes)
-    if graph.arcs:
-        tails = np.repeat(np.arange(graph.nodes), np.diff(graph.arc_first))
-        np.maximum.at(per_node, tails, tau[:graph.arcs])
-    per_cluster = np.zeros(graph.columns * graph.rows)
-    np.maximum.at(per_cluster, graph.node_cluster, per_node)
-    return per_cluster.reshape(graph.rows, graph.columns)
+    return _largest_per_cluster(graph.arc_first, graph.node_cluster, tau,
+                                graph.columns * graph.rows).reshape(graph.rows, graph.columns)

@@ -204,7 +204,7 @@ def _jump_diagonal(free, table, width, height, x, y, dx, dy, goal, work, deadlin
         if (index == goal or _jump_straight(table, width, x, y, dx, 0, goal) >= 0
                 or _jump_straight(table, width, x, y, 0, dy, goal) >= 0):
             return index
-        if spend(work, 1, deadline):
+        if spend(work, 8, deadline):  # two table reads, three cell tests: ~30 ns
             return _PAST_DEADLINE
 
 
@@ -292,7 +292,9 @@ def _search(free, table, width, height, goal, g_cost, parent, state, heap, size,
                 state[found] = _OPEN
                 h = octile_to(nx, ny, gx, gy)
                 heap, size = heap_push(heap, size, tentative + h, h, found)
-        if spend(work, 32, slice_end):
+        # an expansion is up to eight line scans and heap pushes (~1-10 us): a clock read
+        # every ~256 of them
+        if spend(work, 1024, slice_end):
             return _SEARCHING, heap, size, expansions
     return _EXHAUSTED, heap, size, expansions
 
