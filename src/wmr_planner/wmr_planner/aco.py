@@ -46,6 +46,7 @@ from wmr_planner.colony import (
     COST,
     DX,
     DY,
+    ColonyProgress,
     can_step,
     distance_to_goal,
     roulette,
@@ -54,7 +55,7 @@ from wmr_planner.colony import (
     tour_length,
     update_pheromone,
 )
-from wmr_planner.errors import NoValidPath, PlannerTimedOut
+from wmr_planner.errors import NoValidPath
 from wmr_planner.grid import Cell, PlanningGrid, octile_distance
 from wmr_planner.pheromone import Trail
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
@@ -250,52 +251,32 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AcoParams | Non
                np.empty(cells + 1, dtype=np.int64), np.empty(2 * cells + 2, dtype=np.int64),
                np.full(cells, -1, dtype=np.int64))
     work = np.full(1, CLOCK_EVERY, dtype=np.int64)  # the first check reads the clock
-    lower_bound = octile_distance(start, goal)
-    best_length = np.inf
-    history: list[float] = []
-    stall = 0
-    stop_reason = 'max_iterations'
-    iterations = 0
+    progress = ColonyProgress(octile_distance(start, goal), params.stall_iterations,
+                              grid.resolution)
     for iteration in range(params.max_iterations):
-        reason = budget.exhausted()
-        if reason:
-            stop_reason = reason
+        if progress.stopped(budget.exhausted()):
             break
         length, n, out_of_time = _colony_iteration(
             free, width, height, start_index, goal_index, h, tau, params.alpha, params.beta,
             params.ants, params.local_search, rng, stamp, iteration * params.ants + 1,
             tour, iteration_best, *scratch, work, budget.deadline)
-        iterations += 1
-        if n == 0 and not np.isfinite(best_length):
+        if n == 0 and not progress.has_tour:
             raise NoValidPath(f'no ant of {params.ants} reached the goal: the goal is not '
                               'reachable from the start')
-        if length < best_length - _EPS:
-            best_length = length
+        if progress.record(length):
             best_tour = iteration_best[:n].copy()
-            stall = 0
-        else:
-            stall += 1
         if iteration == 0 and not warm:
-            tau[:] = 1.0 / (params.rho * best_length)  # MMAS: start at tau_max
-        update_pheromone(tau, params.rho, best_tour, len(best_tour), best_length,
-                          params.tau_ratio)
-        history.append(best_length * grid.resolution)
-        if best_length <= lower_bound + _EPS:
-            stop_reason = 'lower_bound'
+            tau[:] = 1.0 / (params.rho * progress.best_length)  # MMAS: start at tau_max
+        update_pheromone(tau, params.rho, best_tour, len(best_tour), progress.best_length,
+                         params.tau_ratio)
+        if progress.finished(out_of_time):
             break
-        if stall >= params.stall_iterations:
-            stop_reason = 'converged'
-            break
-        if out_of_time:
-            stop_reason = 'time_limit'
-            break
-    if not np.isfinite(best_length):
-        raise PlannerTimedOut(f'ACO {stop_reason.replace("_", " ")} after {iterations} '
-                              f'iterations ({budget.elapsed():.3f} s) before any ant reached '
-                              'the goal')
-    return PlanResult(NAME, grid.flat_to_cells(best_tour), best_length * grid.resolution,
-                      iterations, budget.elapsed(), stop_reason,
-                      tau.reshape(height, width).copy(), tuple(history), 1,
+    if not progress.has_tour:
+        raise progress.no_tour_error(budget)
+    return PlanResult(NAME, grid.flat_to_cells(best_tour),
+                      progress.best_length * grid.resolution, progress.iterations,
+                      budget.elapsed(), progress.stop_reason,
+                      tau.reshape(height, width).copy(), tuple(progress.history), 1,
                       Trail.of_cells(width, height, start_index, goal_index, tau))
 
 

@@ -46,13 +46,14 @@ from wmr_planner.abstraction import (
     refine,
 )
 from wmr_planner.colony import (
+    ColonyProgress,
     remove_loops_sorted,
     roulette,
     seed_state,
     shorten_emit,
     shorten_rows,
 )
-from wmr_planner.errors import NoValidPath, PlannerTimedOut
+from wmr_planner.errors import NoValidPath
 from wmr_planner.grid import SQRT2, PlanningGrid, octile_distance, path_length
 from wmr_planner.pheromone import Trail
 from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
@@ -79,6 +80,26 @@ def _arc_target(a, arcs, starts, nodes, arc_to, start_to, goal):
     if a < arcs + starts:
         return start_to[a - arcs]
     return goal
+
+
+@njit(cache=True, nogil=True)
+def _arcs_from(u, arc_first, arcs, starts):
+    """(first, last): the slots of the arcs leaving node u are first..last, the last one for
+    u's arc to the goal (see :func:`_arc_in_slot`); the start node's are its own arcs."""
+    if u == arc_first.size - 1:  # the start
+        return arcs, arcs + starts
+    return arc_first[u], arc_first[u + 1]
+
+
+@njit(cache=True, nogil=True)
+def _arc_in_slot(slot, last, u, arcs, starts, nodes, goal_cost, direct_cost) -> int:
+    """The arc id in ``slot`` of node u's slots (:func:`_arcs_from`): the slot itself, but in
+    the last one u's arc to the goal, -1 when there is none."""
+    if slot != last:
+        return slot
+    if u == nodes:  # the start: the direct start-goal arc
+        return arcs + starts + nodes if np.isfinite(direct_cost) else -1
+    return arcs + starts + u if np.isfinite(goal_cost[u]) else -1
 
 
 @njit(cache=True, nogil=True)
@@ -122,20 +143,11 @@ def _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_c
         u = tour_node[n - 1]
         count = 0
         total = 0.0
-        if u == start:
-            first, last = arcs, arcs + starts
-        else:
-            first, last = arc_first[u], arc_first[u + 1]
-        for a in range(first, last + 1):
-            if a == last:  # the extra arc to the goal, if there is one
-                if u == start:
-                    if not np.isfinite(direct_cost):
-                        continue
-                    a = arcs + starts + nodes
-                else:
-                    if not np.isfinite(goal_cost[u]):
-                        continue
-                    a = arcs + starts + u
+        first, last = _arcs_from(u, arc_first, arcs, starts)
+        for slot in range(first, last + 1):
+            a = _arc_in_slot(slot, last, u, arcs, starts, nodes, goal_cost, direct_cost)
+            if a < 0:
+                continue
             v = _arc_target(a, arcs, starts, nodes, arc_to, start_to, goal)
             if stamp[v] == ant_id:
                 continue
@@ -303,20 +315,11 @@ def _corridor_search(tour_node, tour_arc, n, node_cluster, columns, rows, arc_fi
         state[u] = settled
         if u == goal:
             break
-        if u == start:
-            first, last = arcs, arcs + starts
-        else:
-            first, last = arc_first[u], arc_first[u + 1]
-        for a in range(first, last + 1):
-            if a == last:  # the extra arc to the goal, if there is one
-                if u == start:
-                    if not np.isfinite(direct_cost):
-                        continue
-                    a = arcs + starts + nodes
-                else:
-                    if not np.isfinite(goal_cost[u]):
-                        continue
-                    a = arcs + starts + u
+        first, last = _arcs_from(u, arc_first, arcs, starts)
+        for slot in range(first, last + 1):
+            a = _arc_in_slot(slot, last, u, arcs, starts, nodes, goal_cost, direct_cost)
+            if a < 0:
+                continue
             v = _arc_target(a, arcs, starts, nodes, arc_to, start_to, goal)
             if (v < nodes and corridor[node_cluster[v]] != mark) or state[v] == settled:
                 continue
@@ -442,24 +445,18 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
     state = np.zeros(nodes + 2, dtype=np.int64)
     heap = np.empty(HEAP_ENTRY * 1024)
     work = np.full(1, CLOCK_EVERY, dtype=np.int64)
-    lower_bound = octile_distance(start, goal)  # obstacle-free: no tour is shorter
-    best_length = np.inf
     best_tour = best_tour_arcs = np.empty(0, dtype=np.int64)
-    history: list[float] = []
-    stall = 0
-    stop_reason = 'max_iterations'
-    iterations = 0
+    progress = ColonyProgress(octile_distance(start, goal), params.stall_iterations,
+                              grid.resolution)
     # once it has a tour the colony stops FINISH_RESERVE of the budget early: refining the
     # tour to the grid, its local search and the pheromone summary run after it, outside its
     # clock reads (without a tour it may use all of the budget)
     reserve_deadline = budget.deadline - (FINISH_RESERVE * budget.time_limit
                                           if budget.time_limit is not None else 0.0)
     for iteration in range(params.max_iterations):
-        colony_deadline = reserve_deadline if np.isfinite(best_length) else budget.deadline
-        reason = budget.exhausted() or (
-            'time_limit' if time.perf_counter() > colony_deadline else None)
-        if reason:
-            stop_reason = reason
+        colony_deadline = reserve_deadline if progress.has_tour else budget.deadline
+        if progress.stopped(budget.exhausted() or (
+                'time_limit' if time.perf_counter() > colony_deadline else None)):
             break
         length, n, out_of_time = _iteration(
             graph.arc_first, graph.arc_to, graph.arc_cost, graph.arc_reverse,
@@ -469,7 +466,6 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
             params.local_search, rng, stamp, iteration * params.ants + 1, tour_node, tour_arc,
             best_node, best_arc, weights, options, position, position_stamp, best, prev, via,
             out_node, out_arc, work, colony_deadline)
-        iterations += 1
         if n > 0 and params.local_search:
             n, heap = _corridor_search(best_node, best_arc, n, graph.node_cluster,
                                        graph.columns, graph.rows, graph.arc_first,
@@ -480,43 +476,30 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
             length = _tour_cost(best_arc, n, arcs, starts, nodes, graph.arc_cost,
                                 endpoints.start_cost, endpoints.goal_cost,
                                 endpoints.direct_cost)
-        if n == 0 and not np.isfinite(best_length):
+        if n == 0 and not progress.has_tour:
             if out_of_time:
-                stop_reason = 'time_limit'
+                progress.record(np.inf)
+                progress.stopped('time_limit')
                 break
             raise NoValidPath(f'no ant of {params.ants} reached the goal: the goal is not '
                               'reachable from the start')
-        if length < best_length - _EPS:
-            best_length = length
+        if progress.record(length):
             best_tour, best_tour_arcs = best_node[:n].copy(), best_arc[:n].copy()
-            stall = 0
-        else:
-            stall += 1
         if iteration == 0 and not warm:
-            tau[:] = 1.0 / (params.rho * best_length)  # MMAS: start at tau_max
-        _update_arcs(tau, params.rho, best_tour_arcs, len(best_tour_arcs), best_length,
+            tau[:] = 1.0 / (params.rho * progress.best_length)  # MMAS: start at tau_max
+        _update_arcs(tau, params.rho, best_tour_arcs, len(best_tour_arcs), progress.best_length,
                      params.tau_ratio)
-        history.append(best_length * grid.resolution)
-        if best_length <= lower_bound + _EPS:
-            stop_reason = 'lower_bound'
+        if progress.finished(out_of_time):
             break
-        if stall >= params.stall_iterations:
-            stop_reason = 'converged'
-            break
-        if out_of_time:
-            stop_reason = 'time_limit'
-            break
-    if not np.isfinite(best_length):
-        raise PlannerTimedOut(f'ACO {stop_reason.replace("_", " ")} after {iterations} '
-                              f'iterations ({budget.elapsed():.3f} s) before any ant reached '
-                              'the goal')
+    if not progress.has_tour:
+        raise progress.no_tour_error(budget)
     cells = refine(grid, graph, endpoints, best_tour)
     if params.local_search:
         cells = _local_search(grid, cells, budget, REFINE_WINDOW * graph.cluster_size)
     xy = grid.flat_to_cells(cells)
-    return PlanResult(name, xy, path_length(xy) * grid.resolution, iterations,
-                      budget.elapsed(), stop_reason, _cluster_pheromone(graph, tau),
-                      tuple(history), graph.cluster_size,
+    return PlanResult(name, xy, path_length(xy) * grid.resolution, progress.iterations,
+                      budget.elapsed(), progress.stop_reason, _cluster_pheromone(graph, tau),
+                      tuple(progress.history), graph.cluster_size,
                       Trail.of_graph(graph, endpoints, tau))
 
 

@@ -359,8 +359,8 @@ def plan(grid: PlanningGrid, start: Cell, goal: Cell, *, params: AstarParams | N
             raise PlannerTimedOut(f'A* {_REASON[reason]} after {expansions} expansions '
                                   f'({budget.elapsed():.3f} s) before reaching the goal')
         state, heap, size, expansions = _search(
-            grid.free_mask, table, width, height, goal_index, g_cost, parent, cell_state, heap, size,
-            expansions, limit, budget.slice_end(), budget.deadline, work)
+            grid.free_mask, table, width, height, goal_index, g_cost, parent, cell_state, heap,
+            size, expansions, limit, budget.slice_end(), budget.deadline, work)
     if state == _DEADLINE:
         raise PlannerTimedOut(f"A* {_REASON['time_limit']} after {expansions} expansions "
                               f'({budget.elapsed():.3f} s) before reaching the goal')

@@ -5,7 +5,9 @@
 * the 8-connected moves of :data:`wmr_planner.grid.MOTIONS` without corner cutting;
 * the tour local search of :mod:`wmr_planner.aco`: the shortest path through a tour's cells
   using octile segments between them, by dynamic programming, then loop removal;
-* the MAX-MIN pheromone update (eq. 3.32 evaporation, eq. 3.33 deposit 1/L, MMAS bounds).
+* the MAX-MIN pheromone update (eq. 3.32 evaporation, eq. 3.33 deposit 1/L, MMAS bounds);
+* :class:`ColonyProgress`: the best-so-far length, stall count and history of a MAX-MIN
+  colony, and why it stops.
 
 :mod:`wmr_planner.aco` (the grid colony), :mod:`wmr_planner.aco_graph` (the colony on the
 map's cluster graph) and :mod:`wmr_planner.aco_thesis` import them from here. Cells are flat
@@ -17,11 +19,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from wmr_planner.errors import PlannerTimedOut
 from wmr_planner.grid import MOTIONS, SQRT2, Cell
-from wmr_planner.result import spend
+from wmr_planner.result import Budget, spend
 
 __all__ = [
     'COST',
+    'ColonyProgress',
     'DX',
     'DY',
     'can_step',
@@ -134,20 +138,31 @@ def segment_step(k, major, minor, form) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def segment_is_free(free, width, height, a, b, form) -> bool:
+def segment_shape(width, a, b):
+    """(sx, sy, major, minor, x_major) of the octile segment a -> b (flat cells): the step
+    signs, the steps (major) and diagonals among them (minor), whether x is the long axis."""
     ax, ay, bx, by = a % width, a // width, b % width, b // width
     sx, sy = (1 if bx > ax else -1 if bx < ax else 0), (1 if by > ay else -1 if by < ay else 0)
     adx, ady = abs(bx - ax), abs(by - ay)
-    major, minor = max(adx, ady), min(adx, ady)
-    x_major = adx >= ady
-    x, y = ax, ay
+    return sx, sy, max(adx, ady), min(adx, ady), adx >= ady
+
+
+@njit(cache=True, nogil=True)
+def segment_move(k, form, sx, sy, major, minor, x_major):
+    """The move (dx, dy) of step k of a segment of :func:`segment_shape` in ``form``."""
+    if segment_step(k, major, minor, form):
+        return sx, sy
+    if x_major:
+        return sx, 0
+    return 0, sy
+
+
+@njit(cache=True, nogil=True)
+def segment_is_free(free, width, height, a, b, form) -> bool:
+    sx, sy, major, minor, x_major = segment_shape(width, a, b)
+    x, y = a % width, a // width
     for k in range(major):
-        if segment_step(k, major, minor, form):
-            dx, dy = sx, sy
-        elif x_major:
-            dx, dy = sx, 0
-        else:
-            dx, dy = 0, sy
+        dx, dy = segment_move(k, form, sx, sy, major, minor, x_major)
         if not can_step(free, width, height, x, y, dx, dy):
             return False
         x += dx
@@ -158,20 +173,12 @@ def segment_is_free(free, width, height, a, b, form) -> bool:
 @njit(cache=True, nogil=True)
 def segment_emit(width, a, b, form, out, m) -> int:
     """Append the cells of segment a -> b (without a) to out[m:]; return the new count."""
-    ax, ay, bx, by = a % width, a // width, b % width, b // width
-    sx, sy = (1 if bx > ax else -1 if bx < ax else 0), (1 if by > ay else -1 if by < ay else 0)
-    adx, ady = abs(bx - ax), abs(by - ay)
-    major, minor = max(adx, ady), min(adx, ady)
-    x_major = adx >= ady
-    x, y = ax, ay
+    sx, sy, major, minor, x_major = segment_shape(width, a, b)
+    x, y = a % width, a // width
     for k in range(major):
-        if segment_step(k, major, minor, form):
-            x += sx
-            y += sy
-        elif x_major:
-            x += sx
-        else:
-            y += sy
+        dx, dy = segment_move(k, form, sx, sy, major, minor, x_major)
+        x += dx
+        y += dy
         out[m] = y * width + x
         m += 1
     return m
@@ -317,3 +324,60 @@ def update_pheromone(tau, rho, tour, n, length, tau_ratio):
             tau[k] = tau_max
         elif tau[k] < tau_min:
             tau[k] = tau_min
+
+
+class ColonyProgress:
+    """The bookkeeping of a MAX-MIN colony's iterations, the same for the grid and the graph
+    colony: the best-so-far tour length [cells], iterations without improvement, the best
+    length after each iteration [m], and the stopping rules (lower bound reached, stall,
+    budget)."""
+
+    def __init__(self, lower_bound: float, stall_iterations: int, resolution: float) -> None:
+        self.lower_bound = lower_bound  # [cells] no tour is shorter (obstacle-free distance)
+        self.stall_iterations = stall_iterations
+        self.resolution = resolution
+        self.best_length = np.inf
+        self.stall = 0
+        self.iterations = 0
+        self.history: list[float] = []
+        self.stop_reason = 'max_iterations'
+
+    @property
+    def has_tour(self) -> bool:
+        return bool(np.isfinite(self.best_length))
+
+    def stopped(self, reason: str | None) -> bool:
+        """Whether to stop before an iteration, for ``reason`` (``Budget.exhausted()``)."""
+        if reason:
+            self.stop_reason = reason
+        return bool(reason)
+
+    def record(self, length: float) -> bool:
+        """Count an iteration whose best tour is ``length`` [cells] (inf: none); whether it is
+        the best so far."""
+        self.iterations += 1
+        if length < self.best_length - _EPS:
+            self.best_length = length
+            self.stall = 0
+            return True
+        self.stall += 1
+        return False
+
+    def finished(self, out_of_time: bool) -> bool:
+        """After the pheromone update: log the best length and say whether the colony is done
+        (at the lower bound, stalled, or out of time)."""
+        self.history.append(self.best_length * self.resolution)
+        if self.best_length <= self.lower_bound + _EPS:
+            self.stop_reason = 'lower_bound'
+        elif self.stall >= self.stall_iterations:
+            self.stop_reason = 'converged'
+        elif out_of_time:
+            self.stop_reason = 'time_limit'
+        else:
+            return False
+        return True
+
+    def no_tour_error(self, budget: Budget) -> PlannerTimedOut:
+        return PlannerTimedOut(f'ACO {self.stop_reason.replace("_", " ")} after '
+                               f'{self.iterations} iterations ({budget.elapsed():.3f} s) '
+                               'before any ant reached the goal')

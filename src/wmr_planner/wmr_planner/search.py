@@ -14,7 +14,8 @@ from numba import njit
 from wmr_planner.colony import COST, DX, DY
 from wmr_planner.grid import SQRT2
 
-__all__ = ['BUCKETS', 'HEAP_ENTRY', 'box_dijkstra', 'box_search', 'heap_pop', 'heap_push', 'octile_to']
+__all__ = ['BUCKETS', 'HEAP_ENTRY', 'box_dijkstra', 'box_search', 'heap_pop', 'heap_push',
+           'octile_to']
 
 
 # The open list: a binary heap of (f, h, cell) entries packed 4 floats apart in one float64
@@ -92,6 +93,23 @@ def octile_to(ix, iy, gx, gy) -> float:
 
 
 @njit(cache=True, nogil=True)
+def _box_step(free, width, x0, y0, box_width, box_height, lx, ly, k) -> int:
+    """The box-local index of the cell move k (:data:`~wmr_planner.colony.DX`/``DY``) leads to
+    from box cell (lx, ly), or -1 when it leaves the box, lands on a blocked cell or cuts a
+    corner."""
+    dx, dy = DX[k], DY[k]
+    nx, ny = lx + dx, ly + dy
+    if nx < 0 or nx >= box_width or ny < 0 or ny >= box_height:
+        return -1
+    if not free[(ny + y0) * width + nx + x0]:
+        return -1
+    if dx != 0 and dy != 0 and not (free[(ly + y0) * width + nx + x0] and
+                                     free[(ny + y0) * width + lx + x0]):
+        return -1  # no corner cutting
+    return ny * box_width + nx
+
+
+@njit(cache=True, nogil=True)
 def box_search(free, width, x0, y0, box_width, box_height, source, goal, is_target, targets,
                g_cost, parent, closed, heap):
     """Shortest paths from cell ``source`` inside the box [x0, x0 + box_width) x [y0, y0 +
@@ -131,23 +149,15 @@ def box_search(free, width, x0, y0, box_width, box_height, source, goal, is_targ
         lx, ly = index % box_width, index // box_width
         g = g_cost[index]
         for k in range(8):
-            dx, dy = DX[k], DY[k]
-            nx, ny = lx + dx, ly + dy
-            if nx < 0 or nx >= box_width or ny < 0 or ny >= box_height:
-                continue
-            if not free[(ny + y0) * width + nx + x0]:
-                continue
-            if dx != 0 and dy != 0 and not (free[(ly + y0) * width + nx + x0] and
-                                             free[(ny + y0) * width + lx + x0]):
-                continue  # no corner cutting
-            neighbour = ny * box_width + nx
-            if closed[neighbour]:
+            neighbour = _box_step(free, width, x0, y0, box_width, box_height, lx, ly, k)
+            if neighbour < 0 or closed[neighbour]:
                 continue
             tentative = g + COST[k]
             if tentative < g_cost[neighbour]:
                 g_cost[neighbour] = tentative
                 parent[neighbour] = index
-                h = octile_to(nx + x0, ny + y0, gx, gy) if goal >= 0 else 0.0
+                h = octile_to(neighbour % box_width + x0, neighbour // box_width + y0, gx,
+                              gy) if goal >= 0 else 0.0
                 heap, size = heap_push(heap, size, tentative + h, h, neighbour)
     return heap, expanded
 
@@ -203,17 +213,8 @@ def box_dijkstra(free, width, x0, y0, box_width, box_height, source, is_target, 
         lx, ly = index % box_width, index // box_width
         g = g_cost[index]
         for k in range(8):
-            dx, dy = DX[k], DY[k]
-            nx, ny = lx + dx, ly + dy
-            if nx < 0 or nx >= box_width or ny < 0 or ny >= box_height:
-                continue
-            if not free[(ny + y0) * width + nx + x0]:
-                continue
-            if dx != 0 and dy != 0 and not (free[(ly + y0) * width + nx + x0] and
-                                             free[(ny + y0) * width + lx + x0]):
-                continue  # no corner cutting
-            neighbour = ny * box_width + nx
-            if closed[neighbour]:
+            neighbour = _box_step(free, width, x0, y0, box_width, box_height, lx, ly, k)
+            if neighbour < 0 or closed[neighbour]:
                 continue
             tentative = g + COST[k]
             if tentative < g_cost[neighbour]:

@@ -439,6 +439,19 @@ def _chain_clear(blocked, lethal, ox, oy, resolution, radius, ax, ay, bx, by, ch
 
 
 @njit(cache=True, nogil=True)
+def _keep_if_shorter(blocked, lethal, ox, oy, resolution, radius, ax, ay, bx, by, trial, k_trial,
+                     chain, k, shortest):
+    """The candidate chain a -> trial[:k_trial] -> b replaces ``chain[:k]`` when it is shorter
+    than ``shortest`` and in line of sight. Returns the (k, shortest) in force."""
+    trial_length = _chain_length(ax, ay, bx, by, trial, k_trial)
+    if trial_length < shortest and _chain_clear(blocked, lethal, ox, oy, resolution, radius, ax,
+                                                ay, bx, by, trial, k_trial):
+        chain[:k_trial] = trial[:k_trial]
+        return k_trial, trial_length
+    return k, shortest
+
+
+@njit(cache=True, nogil=True)
 def _tighten(blocked, lethal, ox, oy, resolution, radius, points, n, state, slice_end, work):
     """Pull the polyline points[:n] taut in place (``points`` has room to grow), resuming at
     ``state`` = (passes left, vertex, whether the pass changed anything) until the clock passes
@@ -476,12 +489,8 @@ def _tighten(blocked, lethal, ox, oy, resolution, radius, points, n, state, slic
                                  vertex)
             work[0] += 16 * count + 256
             if 0 < k_same and n + k_same - 1 <= capacity:
-                trial_length = _chain_length(ax, ay, bx, by, trial, k_same)
-                if trial_length < shortest and _chain_clear(blocked, lethal, ox, oy,
-                                                            resolution, radius, ax, ay, bx,
-                                                            by, trial, k_same):
-                    chain[:k_same] = trial[:k_same]
-                    k, shortest = k_same, trial_length
+                k, shortest = _keep_if_shorter(blocked, lethal, ox, oy, resolution, radius, ax,
+                                               ay, bx, by, trial, k_same, chain, k, shortest)
             # 2. the small obstacle the straight line a-b meets, passed on the side away from v
             # (two grid paths of one length may pass a pillar on either side; the shorter
             # drive is taken, whichever the planner took)
@@ -489,12 +498,8 @@ def _tighten(blocked, lethal, ox, oy, resolution, radius, points, n, state, slic
                                         vx, vy, bx, by, s2, t2, order, trial, vertex, mark,
                                         queue)
             if 0 < k_other and n + k_other - 1 <= capacity:
-                trial_length = _chain_length(ax, ay, bx, by, trial, k_other)
-                if trial_length < shortest and _chain_clear(blocked, lethal, ox, oy,
-                                                            resolution, radius, ax, ay, bx,
-                                                            by, trial, k_other):
-                    chain[:k_other] = trial[:k_other]
-                    k, shortest = k_other, trial_length
+                k, shortest = _keep_if_shorter(blocked, lethal, ox, oy, resolution, radius, ax,
+                                               ay, bx, by, trial, k_other, chain, k, shortest)
             if k == 0:
                 i += 1
                 continue
