@@ -5,15 +5,16 @@ The same MAX-MIN ant system as :mod:`wmr_planner.aco`, on the nodes and arcs of 
 them) instead of the grid's cells, with the request's start and goal joined to it:
 
 1. **Transition**: from node u an ant moves along an arc to an unvisited node v with
-   probability proportional to ``tau[arc] ** alpha * (1 / (1 + detour / side)) ** beta``,
-   where ``detour = cost(arc) + h(v) - h(u) >= 0`` [cells], ``side`` the cluster size and
-   ``h`` the octile (or Euclidean) distance to the goal, blind to obstacles: the heuristic
-   says where the goal is, not how to get there, so the colony decides the route. Detours are
-   counted in cluster sides, the graph's own unit: counted in cells, a 3 cm map made every
-   detour 30x "longer" than a 1 m one and the ants so greedy that they all took the first
-   route the heuristic liked (on the 16M floor the colony ended at the graph's optimum on 21
-   of 30 far pairs; in cluster sides on 22, 0.07 % above it on average instead of 0.16 %).
-   Pheromone lies on arcs (Dorigo's S-ACO).
+   probability proportional to ``tau[arc] ** alpha * (1 / (1 + detour / unit)) ** beta``,
+   where ``detour = cost(arc) + h(v) - h(u) >= 0`` [cells], ``unit`` a quarter of the cluster
+   side (:data:`DETOUR_UNIT`) and ``h`` the octile (or Euclidean) distance to the goal, blind
+   to obstacles: the heuristic says where the goal is, not how to get there, so the colony
+   decides the route. Detours are counted in the graph's own unit, not in cells: in cells, a
+   3 cm map made every detour 30 times "longer" than a 1 m one, and the ants so greedy that
+   they all took the first route the heuristic liked (on 30 far pairs of the 16M floor the
+   colony ended at the graph's optimum on 21, 0.16 % above it on average; with the unit on
+   22, 0.07 %; a whole cluster side explores as well but walks longer). Pheromone lies on
+   arcs (Dorigo's S-ACO).
 2. **No revisits, dead ends**: as on the grid, a walk is a randomised depth-first search that
    steps back out of dead ends and reaches the goal whenever it is reachable.
 3. **Local search**: the tour is shortened by dynamic programming over its nodes, replacing any
@@ -56,7 +57,7 @@ from wmr_planner.colony import (
 from wmr_planner.errors import NoValidPath
 from wmr_planner.grid import SQRT2, PlanningGrid, octile_distance, path_length
 from wmr_planner.pheromone import Trail
-from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, spend
+from wmr_planner.result import CLOCK_EVERY, Budget, PlanResult, past, spend
 from wmr_planner.search import HEAP_ENTRY, heap_pop, heap_push
 
 __all__ = ['colony_plan']
@@ -65,8 +66,12 @@ _EPS = 1e-9
 # The refined path's local search joins cells at most this many clusters apart along it: the
 # detours the graph forces are at its border crossings, a cluster or two long.
 REFINE_WINDOW = 4
-# The share of a request's time limit the colony leaves for what follows it (refinement,
-# local search, smoothing), so that the request as a whole keeps to its budget.
+# what _iteration returns
+_ITERATED, _SLICED, _OUT_OF_TIME = 0, 1, 2
+# An ant's detour from the heuristic's pull is counted in this share of a cluster side.
+DETOUR_UNIT = 0.25
+# The least share of a request's time limit the colony leaves for what follows it
+# (refinement, local search, smoothing), so that the request as a whole keeps to its budget.
 FINISH_RESERVE = 0.2
 
 
@@ -231,41 +236,40 @@ def _shorten_tour(tour_node, tour_arc, n, arc_first, arc_to, arc_cost, arc_rever
 def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, start_arc_of,
                goal_cost, direct_cost, h, tau, alpha, beta, detour_scale, ants, local_search, rng,
                stamp, first_ant_id, tour_node, tour_arc, best_node, best_arc, weights, options,
-               position, position_stamp, best, prev, via, out_node, out_arc, work, deadline):
-    """All ants of one iteration. Returns (best length [cells] or inf, its node count,
-    whether the clock passed ``deadline``: then the ants after the current one did not run)."""
+               position, position_stamp, best, prev, via, out_node, out_arc, work, deadline,
+               ant, best_length, best_n, slice_end):
+    """The ants of one iteration from ``ant`` on, the iteration's best so far being
+    (``best_length`` [cells], ``best_n`` nodes in ``best_node``/``best_arc``). Returns
+    (best length or inf, its node count, the next ant, status): _ITERATED when every ant ran,
+    _SLICED when the slice ended first (call again from the next ant), _OUT_OF_TIME when the
+    clock passed ``deadline`` (the ants after the current one did not run)."""
     nodes = arc_first.size - 1
     arcs, starts = arc_to.size, start_to.size
-    best_length = np.inf
-    best_n = 0
-    out_of_time = False
-    for ant in range(ants):
+    while ant < ants:
         ant_id = first_ant_id + ant
         n = _walk(arc_first, arc_to, arc_cost, start_to, start_cost, goal_cost, direct_cost, h,
                   tau, alpha, beta, detour_scale, rng, stamp, ant_id, tour_node, tour_arc, weights,
                   options, work, deadline)
+        ant += 1
         if n < 0:
-            out_of_time = True
-            break
-        out_of_time = spend(work, 0, deadline)
-        if n == 0:
-            if out_of_time:
-                break
-            continue
-        if local_search:
-            n = _shorten_tour(tour_node, tour_arc, n, arc_first, arc_to, arc_cost, arc_reverse,
-                              start_arc_of, start_cost, goal_cost, direct_cost, position,
-                              position_stamp, ant_id, best, prev, via, out_node, out_arc)
-            work[0] += 4 * n
-        length = _tour_cost(tour_arc, n, arcs, starts, nodes, arc_cost, start_cost, goal_cost,
-                            direct_cost)
-        if length < best_length - _EPS:
-            best_length, best_n = length, n
-            for k in range(n):
-                best_node[k], best_arc[k] = tour_node[k], tour_arc[k]
-        if out_of_time:
-            break
-    return best_length, best_n, out_of_time
+            return best_length, best_n, ant, _OUT_OF_TIME
+        if n > 0:
+            if local_search:
+                n = _shorten_tour(tour_node, tour_arc, n, arc_first, arc_to, arc_cost,
+                                  arc_reverse, start_arc_of, start_cost, goal_cost, direct_cost,
+                                  position, position_stamp, ant_id, best, prev, via, out_node,
+                                  out_arc)
+                work[0] += 4 * n
+            length = _tour_cost(tour_arc, n, arcs, starts, nodes, arc_cost, start_cost,
+                                goal_cost, direct_cost)
+            if length < best_length - _EPS:
+                best_length, best_n = length, n
+                for k in range(n):
+                    best_node[k], best_arc[k] = tour_node[k], tour_arc[k]
+        # an ant's walk on a large graph takes up to milliseconds: the clock is read after each
+        if ant < ants and past(min(deadline, slice_end)):
+            return best_length, best_n, ant, _OUT_OF_TIME if past(deadline) else _SLICED
+    return best_length, best_n, ant, _ITERATED
 
 
 @njit(cache=True, nogil=True)
@@ -416,6 +420,7 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
         NoValidPath: no ant reached the goal.
         PlannerTimedOut: the budget ran out before any ant reached the goal.
     """
+    began = time.perf_counter()
     width = grid.width
     start_cell, goal_cell = start[1] * width + start[0], goal[1] * width + goal[0]
     endpoints = insert_endpoints(grid, graph, start_cell, goal_cell)
@@ -448,24 +453,31 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
     best_tour = best_tour_arcs = np.empty(0, dtype=np.int64)
     progress = ColonyProgress(octile_distance(start, goal), params.stall_iterations,
                               grid.resolution)
-    # once it has a tour the colony stops FINISH_RESERVE of the budget early: refining the
-    # tour to the grid, its local search and the pheromone summary run after it, outside its
-    # clock reads (without a tour it may use all of the budget)
-    reserve_deadline = budget.deadline - (FINISH_RESERVE * budget.time_limit
-                                          if budget.time_limit is not None else 0.0)
+    # once it has a tour the colony stops early enough for what follows it outside its clock
+    # reads (refining the tour to the grid, its local search, the pheromone summary): by
+    # FINISH_RESERVE of the time limit, or twice what joining the endpoints and the heuristic
+    # took, which grow with the graph and slow down with the machine as those steps do
+    # (without a tour the colony may use all of the budget)
+    reserve = max(FINISH_RESERVE * budget.time_limit, 2.0 * (time.perf_counter() - began)) \
+        if budget.time_limit is not None else 0.0
+    reserve_deadline = budget.deadline - reserve
     for iteration in range(params.max_iterations):
         colony_deadline = reserve_deadline if progress.has_tour else budget.deadline
         if progress.stopped(budget.exhausted() or (
                 'time_limit' if time.perf_counter() > colony_deadline else None)):
             break
-        length, n, out_of_time = _iteration(
-            graph.arc_first, graph.arc_to, graph.arc_cost, graph.arc_reverse,
-            endpoints.start_to, endpoints.start_cost, start_arc_of, endpoints.goal_cost,
-            endpoints.direct_cost, h, tau, params.alpha, params.beta,
-            float(graph.cluster_size), params.ants,
-            params.local_search, rng, stamp, iteration * params.ants + 1, tour_node, tour_arc,
-            best_node, best_arc, weights, options, position, position_stamp, best, prev, via,
-            out_node, out_arc, work, colony_deadline)
+        length, n, ant, status, stop = np.inf, 0, 0, _SLICED, None
+        while status == _SLICED and not stop:
+            length, n, ant, status = _iteration(
+                graph.arc_first, graph.arc_to, graph.arc_cost, graph.arc_reverse,
+                endpoints.start_to, endpoints.start_cost, start_arc_of, endpoints.goal_cost,
+                endpoints.direct_cost, h, tau, params.alpha, params.beta,
+                DETOUR_UNIT * graph.cluster_size, params.ants, params.local_search, rng, stamp,
+                iteration * params.ants + 1, tour_node, tour_arc, best_node, best_arc, weights,
+                options, position, position_stamp, best, prev, via, out_node, out_arc, work,
+                colony_deadline, ant, length, n, budget.slice_end())
+            stop = budget.exhausted()  # the stop callable, between slices
+        out_of_time = status != _ITERATED
         if n > 0 and params.local_search:
             n, heap = _corridor_search(best_node, best_arc, n, graph.node_cluster,
                                        graph.columns, graph.rows, graph.arc_first,
@@ -489,7 +501,7 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
             tau[:] = 1.0 / (params.rho * progress.best_length)  # MMAS: start at tau_max
         _update_arcs(tau, params.rho, best_tour_arcs, len(best_tour_arcs), progress.best_length,
                      params.tau_ratio)
-        if progress.finished(out_of_time):
+        if progress.finished(out_of_time) or progress.stopped(stop):
             break
     if not progress.has_tour:
         raise progress.no_tour_error(budget)

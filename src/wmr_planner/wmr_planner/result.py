@@ -13,7 +13,7 @@ from numba import njit, objmode
 
 from wmr_planner.errors import PlannerTimedOut
 
-__all__ = ['CLOCK_EVERY', 'SLICE', 'Budget', 'PlanResult', 'spend']
+__all__ = ['CLOCK_EVERY', 'SLICE', 'Budget', 'PlanResult', 'past', 'spend']
 
 # Work units (inner-loop steps of a compiled kernel) between two clock reads in :func:`spend`:
 # about a millisecond of work, so a deadline is overrun by about that much.
@@ -104,7 +104,8 @@ class Budget:
 
 
 @njit(cache=True, nogil=True)
-def _past(deadline: float) -> bool:
+def past(deadline: float) -> bool:
+    """Whether the clock (``time.perf_counter``) is past ``deadline`` [s]: a clock read now."""
     with objmode(now='float64'):
         now = time.perf_counter()
     return now > deadline
@@ -125,5 +126,5 @@ def spend(work: np.ndarray, units: int, deadline: float) -> bool:
     if work[0] < CLOCK_EVERY or deadline == np.inf:
         return False
     work[0] = 0
-    return _past(deadline)
+    return past(deadline)
 
