@@ -204,11 +204,12 @@ SHIPPED = REPO_ROOT / 'data' / 'scenarios'
 
 def default_routes():
     """The thesis map's default route as the mission plans it (ACO, seed 1, robot_radius
-    0.4 m), and A*'s."""
+    0.4 m). (A*'s jump point search takes another path of the same grid length, 30.385 m, up
+    the map's left side, so the shipped examples, placed on the mission's route, are not on
+    A*'s.)"""
     thesis = thesis_scenario(5, 1)
     grid = PlanningGrid(thesis.occupancy, 0.4)
-    return thesis, [plan_path(grid, thesis.start, thesis.goal, planner=name, seed=1).points
-                    for name in ('aco', 'astar')]
+    return thesis, [plan_path(grid, thesis.start, thesis.goal, planner='aco', seed=1).points]
 
 
 @pytest.mark.unit
