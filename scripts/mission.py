@@ -129,12 +129,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def planner_spec(name: str) -> ParameterSpec:
-    """The planner node's parameter ``name`` as a spec (its table: wmr_planner.config)."""
-    from wmr_planner.config import PARAMETERS
+    """The planner node's parameter ``name`` (its table: wmr_planner.config)."""
+    from wmr_planner.config import PLANNER_PARAMETERS
 
-    parameter = next(p for p in PARAMETERS if p.name == name)
-    return ParameterSpec(parameter.name, parameter.default, parameter.description,
-                         low=parameter.low, high=parameter.high)
+    return PLANNER_PARAMETERS[name]
 
 
 def check_against(option: str, node: str, spec: ParameterSpec, value: Any) -> str | None:

@@ -3,8 +3,9 @@
 
 Each table sits between ``<!-- parameter table: NAME -->`` and ``<!-- end of parameter table
 -->`` and is generated from the node's ParameterTable (wmr_sim.parameters,
-wmr_control.parameters), so the documented names, defaults, units and ranges are the ones the
-nodes declare (test_parameter_docs.py checks the files equal what this script writes).
+wmr_control.parameters, wmr_planner.config), so the documented names, defaults, units and
+ranges are the ones the nodes declare (test_parameter_docs.py checks the files equal what this
+script writes).
 
     python scripts/parameter_tables.py          rewrite the tables in place
     python scripts/parameter_tables.py --check  exit 1 if a table differs from its specs
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from wmr_common.parameters import ParameterTable, markdown_table
 from wmr_control.parameters import CONTROLLER_PARAMETERS, NAVIGATOR_PARAMETERS
+from wmr_planner.config import PLANNER_PARAMETERS
 from wmr_sim.parameters import (
     MOTOR_PARAMETERS,
     RECORD_PARAMETERS,
@@ -48,6 +50,8 @@ TABLES: dict[str, tuple[str, tuple[ParameterTable, ...], tuple[str, ...]]] = {
     'navigator': ('docs/architecture.md', (NAVIGATOR_PARAMETERS,), FULL),
     'world-readme': ('README.md', (WORLD_PARAMETERS,), SHORT),
     'world': ('docs/architecture.md', (WORLD_PARAMETERS,), FULL),
+    'planner-readme': ('README.md', (PLANNER_PARAMETERS,), SHORT),
+    'planner': ('docs/architecture.md', (PLANNER_PARAMETERS,), FULL),
 }
 
 END = '<!-- end of parameter table -->'

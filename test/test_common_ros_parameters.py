@@ -112,3 +112,31 @@ def test_changes_are_validated_exactly_and_applied(make) -> None:
     assert changes == [{'low': 4.0, 'high': 5.0}]
     node.set_parameters([Parameter('topics', value=['/x'])])
     assert binder['topics'] == ('/x',) and changes[-1] == {'topics': ('/x',)}
+
+
+def test_admit_sees_the_new_set_after_every_check_and_can_refuse(context) -> None:
+    """``admit`` runs only for changes every check passed, with the complete new set of values;
+    its reason refuses the change (nothing applied, on_change not called)."""
+    node = Node('probe', context=context)
+    seen: list = []
+    changes: list = []
+
+    def admit(values, changed):
+        seen.append((values, changed))
+        return 'mode exact is not available here' if values['mode'] == 'exact' else None
+
+    try:
+        binder = ParameterBinder(node, TABLE, changes.append, admit=admit)
+        assert seen == []  # start-up values are the table's to check
+        (result,) = node.set_parameters([Parameter('high', value=11.0)])
+        assert not result.successful and seen == []  # refused by the spec first
+        (result,) = node.set_parameters([Parameter('mode', value='exact')])
+        assert not result.successful and result.reason == 'mode exact is not available here'
+        assert binder['mode'] == 'fast' and changes == []
+        assert seen[-1] == ({**binder.values, 'mode': 'exact'}, {'mode': 'exact'})
+        (result,) = node.set_parameters([Parameter('low', value=0.5)])
+        assert result.successful, result.reason
+        assert seen[-1][0]['low'] == 0.5 and seen[-1][1] == {'low': 0.5}
+        assert binder['low'] == 0.5 and changes == [{'low': 0.5}]
+    finally:
+        node.destroy_node()

@@ -281,8 +281,10 @@ def test_attacks_that_already_passed(graph, ros_probe) -> None:
                                 ('max_planning_time', -1.0, 'out of range'),
                                 ('aco.ants', 10**9, 'out of range'),
                                 ('aco.rho', 1.0, 'rho must be in (0, 1)'),
-                                ('default_planner', 'rrt', 'default_planner must be one of'),
-                                ('max_concurrent_plans', 2, 'read at start-up only'),
+                                ('default_planner', 'rrt', "default_planner 'rrt' is not one "
+                                 'of: aco, aco_thesis, astar'),
+                                ('max_concurrent_plans', 2,
+                                 'read-only parameter: max_concurrent_plans'),
                                 ('map_yaml', '/nonexistent.yaml', 'does not exist'),
                                 ('obstacles', 31, 'out of range')]:
         result = set_parameter(ros_probe, name, value)

@@ -19,6 +19,8 @@ from rclpy.parameter import Parameter
 from wmr_common.parameters import ParameterTable
 from wmr_control.controller_node import ControllerNode
 from wmr_control.parameters import CONTROLLER_PARAMETERS
+from wmr_planner.config import PLANNER_PARAMETERS
+from wmr_planner.planner_node import PlannerNode
 from wmr_sim.motor_node import MotorNode
 from wmr_sim.parameters import (
     MOTOR_PARAMETERS,
@@ -88,7 +90,8 @@ def _equal(value, default) -> bool:
     (RecordNode, RECORD_PARAMETERS, {'output': 'BAG'}),
     (ReplayNode, REPLAY_PARAMETERS, {'bag': 'BAG'}),
     (WorldNode, WORLD_PARAMETERS, {}),
-], ids=['motor', 'robot', 'controller', 'record', 'replay', 'world'])
+    (PlannerNode, PLANNER_PARAMETERS, {'obstacles': 3, 'aco.heuristic': 'euclidean'}),
+], ids=['motor', 'robot', 'controller', 'record', 'replay', 'world', 'planner'])
 def test_each_node_declares_exactly_its_table(context, tmp_path, node_class,
                                               table: ParameterTable, overrides) -> None:
     if node_class is ReplayNode:
@@ -107,6 +110,9 @@ def test_each_node_declares_exactly_its_table(context, tmp_path, node_class,
             descriptor = node.describe_parameter(spec.name)
             assert descriptor.read_only == spec.read_only, spec.name
             assert descriptor.description.startswith(spec.description), spec.name
+            bounds = list(descriptor.floating_point_range) + list(descriptor.integer_range)
+            assert [(b.from_value, b.to_value) for b in bounds] == (
+                [] if spec.low is None else [(spec.low, spec.high)]), spec.name
     finally:
         if node_class is ReplayNode:
             node.stop()

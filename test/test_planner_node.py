@@ -211,7 +211,8 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     rejected = set_parameter(ros_probe, parameters, 'aco.rho', 1.0)
     assert not rejected.successful and 'rho must be in (0, 1)' in rejected.reason
     rejected = set_parameter(ros_probe, parameters, 'default_planner', 'dijkstra')
-    assert not rejected.successful and 'default_planner must be one of' in rejected.reason
+    assert not rejected.successful and rejected.reason == ("default_planner 'dijkstra' is not "
+                                                           'one of: aco, aco_thesis, astar')
     rejected = set_parameter(ros_probe, parameters, 'map_yaml', '/nonexistent/map.yaml')
     assert not rejected.successful and 'does not exist' in rejected.reason
     rejected = set_parameter(ros_probe, parameters, 'max_cells', 399)  # the own map has 400
@@ -351,13 +352,18 @@ def test_bad_map_file_keeps_serving_and_bad_parameters_exit(graph, ros_probe) ->
 
 
 def test_architecture_doc_lists_every_parameter_with_its_default() -> None:
+    """The planner's section has a row per parameter with its default (written here
+    independently of the table generator), range or choices and read-only flag; that the
+    rows are exactly the generated table is test_parameter_docs'."""
     from conftest import REPO_ROOT
 
-    from wmr_planner.config import PARAMETERS
+    from wmr_planner.config import PLANNER_PARAMETERS
 
     text = (REPO_ROOT / 'docs' / 'architecture.md').read_text()
     section = text[text.index('### wmr_planner: planner'):]
-    for parameter in PARAMETERS:
+    section = section[section.index('<!-- parameter table: planner -->'):]
+    section = section[:section.index('<!-- end of parameter table -->')]
+    for parameter in PLANNER_PARAMETERS:
         default = parameter.default
         shown = (f'`{default}`' if isinstance(default, str) and default else '`""`'
                  if isinstance(default, str) else str(default).lower()
@@ -365,6 +371,16 @@ def test_architecture_doc_lists_every_parameter_with_its_default() -> None:
         assert f'| `{parameter.name}` | ' in section, parameter.name
         row = section[section.index(f'| `{parameter.name}` | '):].split('\n', 1)[0]
         assert f'| {shown} |' in row, (parameter.name, shown, row)
+        allowed = row.split(' | ')[4]  # parameter | type | default | unit | range | ...
+        if parameter.choices:
+            assert allowed == ', '.join(parameter.choices), (parameter.name, row)
+        elif parameter.low is None:
+            assert allowed == '', (parameter.name, row)
+        else:
+            low, high = (float(bound) for bound in allowed.strip('[]').split(', '))
+            assert (low, high) == (parameter.low, parameter.high), (parameter.name, row)
+        assert row.count('| yes |') == parameter.read_only, (parameter.name, row)
+    assert section.count('\n| `') == len(PLANNER_PARAMETERS.specs)
 
 
 def test_readme_request_example_prints_what_the_readme_says(graph, ros_probe) -> None:

@@ -7,7 +7,10 @@ sentence), and then validates every change in the node's set-parameters callback
 the type, read-only and the range (with a relative tolerance of 1e-6), the binder the exact
 range, the choices and the combination, and refuses with the reason. ``values`` holds the
 validated values in force, so a node reads them without a service round trip; ``on_change`` is
-told which ones changed.
+told which ones changed. A node whose change needs work that can fail (the planner loads and
+prepares a new map) passes ``admit``: it is called with the complete new set of values and the
+changes once they passed every check, and may refuse with a reason (the work it did is the
+node's to keep until ``on_change``).
 """
 
 from __future__ import annotations
@@ -75,10 +78,13 @@ class ParameterBinder:
     """
 
     def __init__(self, node: Node, table: ParameterTable,
-                 on_change: Callable[[dict[str, Any]], None] | None = None) -> None:
+                 on_change: Callable[[dict[str, Any]], None] | None = None,
+                 admit: Callable[[dict[str, Any], dict[str, Any]], str | None] | None = None
+                 ) -> None:
         self.node = node
         self.table = table
         self.on_change = on_change
+        self.admit = admit
         self.values: dict[str, Any] = self._declare()
         reason = table.check(self.values)
         if reason is not None:
@@ -114,6 +120,8 @@ class ParameterBinder:
         changes = {p.name: _value(self.table[p.name], p) for p in parameters
                    if p.name in self.table}
         reason = self.table.check_changes(self.values, changes) if changes else None
+        if reason is None and changes and self.admit is not None:
+            reason = self.admit({**self.values, **changes}, changes)
         return SetParametersResult(successful=reason is None, reason=reason or '')
 
     def parameters_applied_callback(self, parameters: list[Parameter]) -> None:

@@ -1,9 +1,12 @@
 """The planner node's parameters as data, and the frozen configuration built from them.
 
-:data:`PARAMETERS` is the one table the node declares from (name, default, description,
-range); :func:`build_config` validates a complete set of values and raises ``ValueError``
-with the reason for the first bad one, which the node's set-parameters callback returns.
-No ROS import here, so the scripts and tests share the same defaults.
+:data:`PLANNER_PARAMETERS` is the one table (``wmr_common.parameters``) the node declares from
+(``ParameterBinder``), the docs are generated from (``scripts/parameter_tables.py``) and
+``scripts/mission.py`` checks its options against: name, default, unit, description, range or
+choices, read-only. Its whole-set check is :func:`build_config`'s: the planners' and the
+obstacle layer's own constructors, so a refusal gives their reason. :func:`build_config` turns
+a set of values into the :class:`PlannerConfig` the core reads (scripts and tests call it with
+only the values they change). No ROS import here.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from wmr_common.parameters import ParameterSpec, ParameterTable
 from wmr_planner.aco import GRAPH_HEURISTICS, HEURISTICS, AcoParams
 from wmr_planner.aco_thesis import ThesisAcoParams
 from wmr_planner.astar import AstarParams
@@ -24,114 +28,123 @@ from wmr_planner.planning import PLANNERS
 from wmr_planner.replanning import DEFAULT_LAYER, ReplanConfig
 from wmr_planner.result import Budget
 
-__all__ = ['PARAMETERS', 'Parameter', 'PlannerConfig', 'build_config', 'build_grid',
-           'check_size', 'default_values', 'planning_grid']
+__all__ = ['PLANNER_PARAMETERS', 'PlannerConfig', 'build_config', 'build_grid', 'check_size',
+           'default_values', 'planning_grid']
 
 DEFAULT_ROBOT_RADIUS = THESIS_ROBOT_RADIUS  # [m] half the ~0.5 m wheel separation plus a margin
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One node parameter: default (its type is the parameter's type), text, inclusive range."""
-
-    name: str
-    default: Any
-    description: str
-    low: float | None = None
-    high: float | None = None
 
 
 _ACO = AcoParams()
 _THESIS = ThesisAcoParams()
 _REPLAN = ReplanConfig()
+_SEED_HIGH = 2**31 - 1
 
-PARAMETERS: tuple[Parameter, ...] = (
-    Parameter('map_yaml', '', 'Nav2 map_server YAML file; "" = the thesis scenario '
-              '(obstacles, scenario_seed)'),
-    Parameter('obstacles', 5, 'number of circular obstacles of the thesis scenario', 0, 30),
-    Parameter('scenario_seed', 1, 'random seed of the thesis scenario', 0, 2**31 - 1),
-    Parameter('robot_radius', DEFAULT_ROBOT_RADIUS,
-              '[m] obstacles are inflated by this; plans keep this clearance', 0.0, 10.0),
-    Parameter('occupied_threshold', 65, 'map values >= this are obstacles', 1, 100),
-    Parameter('allow_unknown', False, 'plan through unknown (-1) cells'),
-    Parameter('default_planner', 'aco', 'planner used when a request has planner_id ""; '
-              f"one of {', '.join(PLANNERS)}"),
-    Parameter('max_planning_time', 5.0, '[s] wall-clock budget of one request, all of it '
-              '(waiting for a planning slot, preparing a request map, search, smoothing)',
-              0.001, 3600.0),
-    Parameter('max_cells', 16_000_000, 'maps with more cells are rejected (INVALID_MAP)',
-              1, 100_000_000),
-    Parameter('max_map_build_time', 60.0, '[s] longest the own map may take to load and '
-              'prepare; a map_yaml change that takes longer is refused', 0.1, 3600.0),
-    Parameter('max_concurrent_plans', 4, 'requests planned at once; more wait for a slot, '
-              'within their own max_planning_time (read at start-up)', 1, 64),
-    Parameter('request_map_cache', 2, 'request maps kept prepared, by content (0: none)',
-              0, 16),
-    Parameter('smooth', True, 'post-process plans (line of sight, turning points); false: '
-              'the response path is the grid path'),
-    Parameter('shortcut', True, 'when smoothing, shortcut the path by line of sight'),
-    Parameter('aco.ants', _ACO.ants, 'ants per colony iteration', 1, 1000),
-    Parameter('aco.max_iterations', _ACO.max_iterations, 'most colony iterations', 1, 100_000),
-    Parameter('aco.alpha', _ACO.alpha, 'pheromone exponent', 0.0, 20.0),
-    Parameter('aco.beta', _ACO.beta, 'heuristic exponent', 0.0, 20.0),
-    Parameter('aco.rho', _ACO.rho, 'evaporation rate per iteration, 0 < rho < 1', 0.0, 1.0),
-    Parameter('aco.tau_ratio', _ACO.tau_ratio, 'MMAS tau_max / tau_min', 1.0, 1e6),
-    Parameter('aco.stall_iterations', _ACO.stall_iterations,
-              'stop after this many iterations without improvement', 1, 100_000),
-    Parameter('aco.heuristic', _ACO.heuristic,
-              f"distance to the goal, obstacle-unaware: {', '.join(HEURISTICS)}"),
-    Parameter('aco.local_search', _ACO.local_search, "shorten every ant's tour"),
-    Parameter('aco.max_grid_cells', _ACO.max_grid_cells, 'maps with at most this many cells '
-              'are walked cell by cell; larger ones on their cluster graph', 0, 100_000_000),
-    Parameter('aco.cluster_size', _ACO.cluster_size, '[cells] side of a cluster of the '
-              'cluster graph', 2, 1024),
-    Parameter('aco.graph_heuristic', _ACO.graph_heuristic, "the ants' distance to the goal "
-              f"on the cluster graph: {', '.join(GRAPH_HEURISTICS)}"),
-    Parameter('aco.warm_start', False, 'a request to a goal planned before on this map starts '
-              "from that colony's pheromone (plans then depend on earlier requests)"),
-    Parameter('aco_thesis.ants', _THESIS.ants, 'ants per iteration (eq. 3.32 m)', 1, 1000),
-    Parameter('aco_thesis.max_iterations', _THESIS.max_iterations, 'colony iterations',
-              1, 100_000),
-    Parameter('aco_thesis.alpha', _THESIS.alpha, 'scale of the goal-direction term of eq. 3.31',
-              0.0, 100.0),
-    Parameter('aco_thesis.rho', _THESIS.rho, 'pheromone forgetting parameter of eq. 3.32',
-              0.0, 1.0),
-    Parameter('aco_thesis.tau0', _THESIS.tau0, 'initial pheromone per cell', 1e-9, 1e9),
-    Parameter('aco_thesis.max_steps', _THESIS.max_steps, 'steps an ant may take', 1, 1_000_000),
-    Parameter('aco_thesis.include_current_cell', _THESIS.include_current_cell,
-              'the neighbour list contains the current cell (thesis line ~824)'),
-    Parameter('astar.max_iterations', 0, 'most A* expansions, 0 = no limit', 0, 2**31 - 1),
+
+def _validate(values: Mapping[str, Any]) -> None:
+    """The whole-set checks: the planners' and the obstacle layer's own constructors."""
+    _config(values)
+
+
+PLANNER_PARAMETERS = ParameterTable('planner', (
+    ParameterSpec('map_yaml', '', 'Nav2 map_server YAML file; "" = the thesis scenario '
+                  '(obstacles, scenario_seed)'),
+    ParameterSpec('obstacles', 5, 'number of circular obstacles of the thesis scenario', '',
+                  0, 30),
+    ParameterSpec('scenario_seed', 1, 'random seed of the thesis scenario', '', 0, _SEED_HIGH),
+    ParameterSpec('robot_radius', DEFAULT_ROBOT_RADIUS,
+                  'obstacles are inflated by this; plans keep this clearance', 'm', 0.0, 10.0),
+    ParameterSpec('occupied_threshold', 65, 'map values >= this are obstacles', '', 1, 100),
+    ParameterSpec('allow_unknown', False, 'plan through unknown (-1) cells'),
+    ParameterSpec('default_planner', 'aco', 'planner used when a request has planner_id ""',
+                  choices=tuple(PLANNERS)),
+    ParameterSpec('max_planning_time', 5.0, 'budget of one request, all of it (waiting for a '
+                  'planning slot, preparing a request map, search, smoothing)', 's (wall)',
+                  0.001, 3600.0),
+    ParameterSpec('max_cells', 16_000_000, 'maps with more cells are rejected (INVALID_MAP)',
+                  '', 1, 100_000_000),
+    ParameterSpec('max_map_build_time', 60.0, 'longest the own map may take to load and '
+                  'prepare; a map_yaml change that takes longer is refused', 's (wall)', 0.1,
+                  3600.0),
+    # the planning slots and the executor's threads are made once, at start-up
+    ParameterSpec('max_concurrent_plans', 4, 'requests planned at once; more wait for a slot, '
+                  'within their own max_planning_time', '', 1, 64, read_only=True),
+    ParameterSpec('request_map_cache', 2, 'request maps kept prepared, by content (0: none)',
+                  '', 0, 16),
+    ParameterSpec('smooth', True, 'post-process plans (line of sight, turning points); false: '
+                  'the response path is the grid path'),
+    ParameterSpec('shortcut', True, 'when smoothing, shortcut the path by line of sight'),
+    ParameterSpec('aco.ants', _ACO.ants, 'ants per colony iteration', '', 1, 1000),
+    ParameterSpec('aco.max_iterations', _ACO.max_iterations, 'most colony iterations', '', 1,
+                  100_000),
+    ParameterSpec('aco.alpha', _ACO.alpha, 'pheromone exponent', '', 0.0, 20.0),
+    ParameterSpec('aco.beta', _ACO.beta, 'heuristic exponent', '', 0.0, 20.0),
+    # [0, 1] here, 0 < rho < 1 in AcoParams, whose refusal names the ACO parameter
+    ParameterSpec('aco.rho', _ACO.rho, 'evaporation rate per iteration, 0 < rho < 1', '',
+                  0.0, 1.0),
+    ParameterSpec('aco.tau_ratio', _ACO.tau_ratio, 'MMAS tau_max / tau_min', '', 1.0, 1e6),
+    ParameterSpec('aco.stall_iterations', _ACO.stall_iterations,
+                  'stop after this many iterations without improvement', '', 1, 100_000),
+    ParameterSpec('aco.heuristic', _ACO.heuristic, 'distance to the goal, obstacle-unaware',
+                  choices=HEURISTICS),
+    ParameterSpec('aco.local_search', _ACO.local_search, "shorten every ant's tour"),
+    ParameterSpec('aco.max_grid_cells', _ACO.max_grid_cells, 'maps with at most this many '
+                  'cells are walked cell by cell; larger ones on their cluster graph', '', 0,
+                  100_000_000),
+    ParameterSpec('aco.cluster_size', _ACO.cluster_size, 'side of a cluster of the cluster '
+                  'graph', 'cells', 2, 1024),
+    ParameterSpec('aco.graph_heuristic', _ACO.graph_heuristic, "the ants' distance to the "
+                  'goal on the cluster graph', choices=GRAPH_HEURISTICS),
+    ParameterSpec('aco.warm_start', False, 'a request to a goal planned before on this map '
+                  "starts from that colony's pheromone (plans then depend on earlier requests)"),
+    ParameterSpec('aco_thesis.ants', _THESIS.ants, 'ants per iteration (eq. 3.32 m)', '', 1,
+                  1000),
+    ParameterSpec('aco_thesis.max_iterations', _THESIS.max_iterations, 'colony iterations', '',
+                  1, 100_000),
+    ParameterSpec('aco_thesis.alpha', _THESIS.alpha, 'scale of the goal-direction term of '
+                  'eq. 3.31', '', 0.0, 100.0),
+    ParameterSpec('aco_thesis.rho', _THESIS.rho, 'pheromone forgetting parameter of eq. 3.32',
+                  '', 0.0, 1.0),
+    ParameterSpec('aco_thesis.tau0', _THESIS.tau0, 'initial pheromone per cell', '', 1e-9,
+                  1e9),
+    ParameterSpec('aco_thesis.max_steps', _THESIS.max_steps, 'steps an ant may take', '', 1,
+                  1_000_000),
+    ParameterSpec('aco_thesis.include_current_cell', _THESIS.include_current_cell,
+                  'the neighbour list contains the current cell (thesis line ~824)'),
+    ParameterSpec('astar.max_iterations', 0, 'most A* expansions, 0 = no limit', '', 0,
+                  _SEED_HIGH),
     # sensing and replanning (issue 12; wmr_planner.replanning): on from the first scan
-    Parameter('replan_period', _REPLAN.period, '[s] of sim time between periodic replans of '
-              'the route being driven, once scans arrive; 0 = replan only when the obstacle '
-              'layer blocks the route', 0.0, 3600.0),
-    Parameter('replan_warm_start', _REPLAN.warm_start, "each replan's ACO colony starts from "
-              "the previous replan's pheromone for the same goal"),
-    Parameter('replan_goal_tolerance', _REPLAN.goal_tolerance, '[m] no replanning with the '
-              'robot this close to the goal', 0.0, 100.0),
-    Parameter('obstacle_layer.inflation_radius', _REPLAN.inflation_radius, '[m] for planning, '
-              'the cells a scan marked block cell centres closer than this (static cells: '
-              'robot_radius); a mark is an echo off an obstacle that may lie anywhere in its '
-              'cell, so this keeps the robot plus a cell clear', 0.0, 100.0),
-    Parameter('obstacle_layer.obstacle_max_range', DEFAULT_LAYER.obstacle_max_range,
-              '[m] scan returns up to this range mark their cell (Nav2: 2.5; 6 m is 1 s of the '
-              "thesis robot's 6 m/s)", 0.0, 1000.0),
-    Parameter('obstacle_layer.obstacle_min_range', DEFAULT_LAYER.obstacle_min_range,
-              '[m] scan returns from this range on mark', 0.0, 1000.0),
-    Parameter('obstacle_layer.raytrace_max_range', DEFAULT_LAYER.raytrace_max_range,
-              '[m] beams clear the cells they pass up to this range (Nav2: 3.0)', 0.0, 1000.0),
-    Parameter('obstacle_layer.raytrace_min_range', DEFAULT_LAYER.raytrace_min_range,
-              '[m] beams clear from this range on', 0.0, 1000.0),
-    Parameter('obstacle_layer.inf_is_valid', DEFAULT_LAYER.inf_is_valid, '+inf returns (no '
-              'echo within range_max) clear the whole raytrace range (Nav2: false)'),
-    Parameter('obstacle_layer.footprint_clearing', DEFAULT_LAYER.footprint_clearing,
-              "clear the cells under the robot's footprint (obstacle_layer.robot_radius)"),
-    Parameter('obstacle_layer.robot_radius', DEFAULT_LAYER.robot_radius, "[m] the robot's "
-              'footprint for footprint_clearing', 0.0, 10.0),
-    Parameter('obstacle_layer.static_tolerance', DEFAULT_LAYER.static_tolerance, '[m] a '
-              "return this close short of a static cell is the map's echo and marks nothing",
-              0.0, 10.0),
-)
+    ParameterSpec('replan_period', _REPLAN.period, 'between periodic replans of the route '
+                  'being driven, once scans arrive; 0 = replan only when the obstacle layer '
+                  'blocks the route', 's (sim)', 0.0, 3600.0),
+    ParameterSpec('replan_warm_start', _REPLAN.warm_start, "each replan's ACO colony starts "
+                  "from the previous replan's pheromone for the same goal"),
+    ParameterSpec('replan_goal_tolerance', _REPLAN.goal_tolerance, 'no replanning with the '
+                  'robot this close to the goal', 'm', 0.0, 100.0),
+    ParameterSpec('obstacle_layer.inflation_radius', _REPLAN.inflation_radius, 'for planning, '
+                  'the cells a scan marked block cell centres closer than this (static cells: '
+                  'robot_radius); a mark is an echo off an obstacle that may lie anywhere in '
+                  'its cell, so this keeps the robot plus a cell clear', 'm', 0.0, 100.0),
+    ParameterSpec('obstacle_layer.obstacle_max_range', DEFAULT_LAYER.obstacle_max_range,
+                  'scan returns up to this range mark their cell (Nav2: 2.5; 6 m is 1 s of the '
+                  "thesis robot's 6 m/s)", 'm', 0.0, 1000.0),
+    ParameterSpec('obstacle_layer.obstacle_min_range', DEFAULT_LAYER.obstacle_min_range,
+                  'scan returns from this range on mark', 'm', 0.0, 1000.0),
+    ParameterSpec('obstacle_layer.raytrace_max_range', DEFAULT_LAYER.raytrace_max_range,
+                  'beams clear the cells they pass up to this range (Nav2: 3.0)', 'm', 0.0,
+                  1000.0),
+    ParameterSpec('obstacle_layer.raytrace_min_range', DEFAULT_LAYER.raytrace_min_range,
+                  'beams clear from this range on', 'm', 0.0, 1000.0),
+    ParameterSpec('obstacle_layer.inf_is_valid', DEFAULT_LAYER.inf_is_valid, '+inf returns '
+                  '(no echo within range_max) clear the whole raytrace range (Nav2: false)'),
+    ParameterSpec('obstacle_layer.footprint_clearing', DEFAULT_LAYER.footprint_clearing,
+                  "clear the cells under the robot's footprint (obstacle_layer.robot_radius)"),
+    ParameterSpec('obstacle_layer.robot_radius', DEFAULT_LAYER.robot_radius, "the robot's "
+                  'footprint for footprint_clearing', 'm', 0.0, 10.0),
+    ParameterSpec('obstacle_layer.static_tolerance', DEFAULT_LAYER.static_tolerance, 'a '
+                  "return this close short of a static cell is the map's echo and marks "
+                  'nothing', 'm', 0.0, 10.0),
+), validate=_validate)
+
 
 @dataclass(frozen=True)
 class PlannerConfig:
@@ -173,7 +186,7 @@ class PlannerConfig:
 
 
 def default_values() -> dict[str, Any]:
-    return {p.name: p.default for p in PARAMETERS}
+    return PLANNER_PARAMETERS.defaults()
 
 
 def _section(values: Mapping[str, Any], prefix: str, cls: type):
@@ -183,26 +196,29 @@ def _section(values: Mapping[str, Any], prefix: str, cls: type):
 
 
 def build_config(values: Mapping[str, Any]) -> PlannerConfig:
-    """Validate a full set of parameter values (missing names take their defaults).
+    """Validate a set of parameter values (missing names take their defaults).
+
+    Each value is checked against its :data:`PLANNER_PARAMETERS` spec (an integer is taken for
+    a double), then the set as a whole.
 
     Raises:
         ValueError: the first invalid value, with the reason.
     """
     merged = default_values()
     merged.update(values)
-    for parameter in PARAMETERS:
-        value = merged[parameter.name]
-        kind = type(parameter.default)
-        if kind is float and isinstance(value, int) and not isinstance(value, bool):
-            value = merged[parameter.name] = float(value)
-        if type(value) is not kind:
-            raise ValueError(f'{parameter.name} must be a {kind.__name__}, got {value!r}')
-        if parameter.low is not None and not parameter.low <= value <= parameter.high:
-            raise ValueError(f'{parameter.name} must be in [{parameter.low}, {parameter.high}], '
-                             f'got {value}')
-    if merged['default_planner'] not in PLANNERS:
-        raise ValueError(f"default_planner must be one of {', '.join(PLANNERS)}, "
-                         f"got '{merged['default_planner']}'")
+    for spec in PLANNER_PARAMETERS:
+        value = merged[spec.name]
+        if spec.kind == 'double' and isinstance(value, int) and not isinstance(value, bool):
+            merged[spec.name] = float(value)
+        reason = spec.check(merged[spec.name])
+        if reason is not None:
+            raise ValueError(reason)
+    return _config(merged)
+
+
+def _config(merged: Mapping[str, Any]) -> PlannerConfig:
+    """The configuration of a complete set of values, each valid alone (ValueError if the
+    planners or the obstacle layer refuse the combination)."""
     astar_limit = merged['astar.max_iterations']
     try:
         aco = AcoParams(**_section(merged, 'aco', AcoParams))

@@ -1,11 +1,12 @@
 """Planner node: serves /plan_path (wmr_msgs/srv/PlanPath) on an occupancy grid.
 
 A thin adapter around :func:`wmr_planner.planning.plan_path`: it declares the parameters of
-:data:`wmr_planner.config.PARAMETERS`, converts messages, calls the core and maps every
-:class:`~wmr_planner.errors.PlannerError` to its PlanPath code. Publishes (all reliable,
-transient local, depth 1, frame ``map``): ``/map`` (the un-inflated grid), ``/plan`` (the
-latest plan as driven), ``/planner/pheromone`` (the latest ACO pheromone scaled to 0-100) and,
-for requests with ``send_waypoints``, ``/waypoints`` (the same plan, for the controller).
+:data:`wmr_planner.config.PLANNER_PARAMETERS` (``ParameterBinder``), converts messages, calls
+the core and maps every :class:`~wmr_planner.errors.PlannerError` to its PlanPath code.
+Publishes (all reliable, transient local, depth 1, frame ``map``): ``/map`` (the un-inflated
+grid), ``/plan`` (the latest plan as driven), ``/planner/pheromone`` (the latest ACO pheromone
+scaled to 0-100) and, for requests with ``send_waypoints``, ``/waypoints`` (the same plan,
+for the controller).
 
 From the first ``scan`` on it also senses and replans (issue 12, ``wmr_planner.replanning_node``):
 an obstacle layer over its own map (``planner/obstacle_layer``), and new plans for the route
@@ -31,26 +32,22 @@ import threading
 import time
 import traceback
 from collections import OrderedDict
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import Executor, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from wmr_common.ros_node import SPIN_PERIOD, Stopping, run_node
+from wmr_common.ros_parameters import ParameterBinder
 from wmr_msgs.srv import PlanPath
 from wmr_planner.config import (
-    PARAMETERS,
+    PLANNER_PARAMETERS,
     PlannerConfig,
     build_config,
     build_grid,
@@ -86,19 +83,6 @@ SERVICE_QOS = QoSProfile(depth=SERVICE_DEPTH, reliability=ReliabilityPolicy.RELI
 # Executor threads beyond the planning slots: requests waiting for a slot hold one each (the
 # rest wait in the middleware), and parameter and odometry callbacks need some free.
 SPARE_THREADS = 12
-
-
-def descriptor(parameter) -> ParameterDescriptor:
-    """A ParameterDescriptor with the description and (for numbers) the inclusive range."""
-    result = ParameterDescriptor(description=parameter.description)
-    if parameter.low is not None:
-        if isinstance(parameter.default, float):
-            result.floating_point_range = [FloatingPointRange(
-                from_value=float(parameter.low), to_value=float(parameter.high), step=0.0)]
-        else:
-            result.integer_range = [IntegerRange(
-                from_value=int(parameter.low), to_value=int(parameter.high), step=0)]
-    return result
 
 
 def unit_quaternion(q: Quaternion) -> Quaternion:
@@ -227,22 +211,23 @@ class RequestMapCache:
 class PlannerNode(Node):
     """Serves PlanPath with the ACO, thesis ACO and A* planners on its own or a given map."""
 
-    def __init__(self) -> None:
-        super().__init__('planner')
-        for parameter in PARAMETERS:
-            self.declare_parameter(parameter.name, parameter.default, descriptor(parameter))
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('planner', **kwargs)
         self.lock = threading.Lock()
         # set at shutdown: every long computation polls it (with the context) between slices
         self.stopping = threading.Event()
-        self.config = build_config(self.parameter_values())
+        # validated by admit_parameters, applied by parameters_changed: the new configuration
+        # and, when its map changed, the map it built (None: map unchanged)
+        self.pending: tuple[PlannerConfig, PreparedMap | None] | None = None
         self.own_map: PreparedMap | None = None
+        # a bad start-up value raises StartupError: one line, exit 2 (run_node)
+        self.parameters = ParameterBinder(self, PLANNER_PARAMETERS, self.parameters_changed,
+                                          admit=self.admit_parameters)
+        self.config = build_config(self.parameters.values)
         self.map_error = ''
         self.request_maps = RequestMapCache()
         self.slots = threading.BoundedSemaphore(self.config.max_concurrent_plans)
         self.odometry: tuple[float, float] | None = None
-        # validated by parameters_callback, applied by parameters_applied_callback: the new
-        # configuration and, when its map changed, the map it built (None: map unchanged)
-        self.pending: tuple[PlannerConfig, PreparedMap | None] | None = None
         self.map_publisher = self.create_publisher(OccupancyGridMsg, 'map', LATCHED)
         self.plan_publisher = self.create_publisher(Path, 'plan', LATCHED)
         self.waypoints_publisher = self.create_publisher(Path, 'waypoints', LATCHED)
@@ -250,8 +235,6 @@ class PlannerNode(Node):
                                                          LATCHED)
         warm_up()  # load the numba kernels now, not in the first request
         self.load_map(self.config)
-        self.add_on_set_parameters_callback(self.parameters_callback)
-        self.add_post_set_parameters_callback(self.parameters_applied_callback)
         self.odom_subscription = self.create_subscription(
             Odometry, 'odom', self.odom_callback, 10,
             callback_group=MutuallyExclusiveCallbackGroup())
@@ -267,30 +250,23 @@ class PlannerNode(Node):
 
     # --- parameters -------------------------------------------------------------------
 
-    def parameter_values(self, changes=()) -> dict:
-        values = {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
-        values.update({change.name: change.value for change in changes})
-        return values
-
-    def parameters_callback(self, changes) -> SetParametersResult:
-        names = {change.name for change in changes}
-        if 'max_concurrent_plans' in names:
-            return SetParametersResult(successful=False, reason='max_concurrent_plans is read '
-                                       'at start-up only')
+    def admit_parameters(self, values: dict, _changes: dict) -> str | None:
+        """Build the configuration of a change that passed the table's checks and, when its
+        map changed, the new map now, so a map that cannot be loaded (or prepared within
+        ``max_map_build_time``) refuses the change with the reason and the old one is kept."""
         try:
-            config = build_config(self.parameter_values(changes))
-            # a new map is built now, so one that cannot be loaded is rejected before accepting
+            config = build_config(values)
             prepared = None
             if config.map_key() != self.config.map_key():
                 prepared = self.build_map(config)
             elif config.prepare_key() != self.config.prepare_key() and self.own_map is not None:
                 prepared = self.prepare_map(self.own_map.grid, config, {})
         except (ValueError, PlannerError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
+            return str(error)
         self.pending = (config, prepared)
-        return SetParametersResult(successful=True)
+        return None
 
-    def parameters_applied_callback(self, _changes) -> None:
+    def parameters_changed(self, _changes: dict) -> None:
         pending, self.pending = self.pending, None
         if pending is None:
             return
@@ -532,9 +508,8 @@ def main(args=None) -> int:
         return MultiThreadedExecutor(
             num_threads=built[0].config.max_concurrent_plans + SPARE_THREADS)
 
-    # a bad start-up value (build_config's ValueError, rclpy's range check) is one line, exit 2
-    return run_node(make_node, name='planner', args=args, spin=_spin, executor=make_executor,
-                    startup_errors=(ValueError,))
+    # a bad start-up value (the binder's StartupError) is one line, exit 2
+    return run_node(make_node, name='planner', args=args, spin=_spin, executor=make_executor)
 
 
 if __name__ == '__main__':
