@@ -35,39 +35,18 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 TIERS = ('unit', 'graph', 'slow')
 pytest_plugins = ['pytester']  # test_tiers.py runs small test files in this process
 
-# Tiers of tests in files task P owns this round (src/wmr_planner and its tests, issue 15):
-# module -> tier, or module::test -> tier for the exceptions. Markers in those files win;
-# these go once the files carry their own.
-OWNED_ELSEWHERE = {
-    'test_aco.py': 'unit', 'test_aco_thesis.py': 'unit', 'test_astar.py': 'unit',
-    'test_grid.py': 'unit', 'test_grid.py::test_cores_import_without_rclpy': 'slow',
-    'test_maps.py': 'unit', 'test_planning.py': 'unit', 'test_smoothing.py': 'unit',
-    'test_planner_node.py': 'graph',
-    'test_planner_node.py::test_architecture_doc_lists_every_parameter_with_its_default':
-        'unit',
-    'test_planner_bench.py': 'slow', 'test_reproduce_planner.py': 'slow',
-}
-
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
 # --- tiers --------------------------------------------------------------------------------------
 
-def _default_tier(item: pytest.Item) -> str | None:
-    module = Path(item.path).name
-    return OWNED_ELSEWHERE.get(f'{module}::{item.originalname}', OWNED_ELSEWHERE.get(module))
-
-
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Give every test exactly one tier (before ``-m`` selects by it), or stop the run."""
+    """Check that every test has exactly one tier (before ``-m`` selects by it), or stop the run."""
     problems = []
     for item in items:
         tiers = {marker.name for marker in item.iter_markers() if marker.name in TIERS}
-        if not tiers and (default := _default_tier(item)) is not None:
-            item.add_marker(default)
-            tiers = {default}
         if len(tiers) != 1:
             problems.append(f'{item.nodeid}: {"no tier" if not tiers else sorted(tiers)}; '
                             f'mark it with exactly one of {", ".join(TIERS)}')

@@ -15,6 +15,8 @@ from wmr_planner.grid import PlanningGrid, octile_distance
 from wmr_planner.maps import circle_scenario, thesis_scenario
 from wmr_planner.result import Budget
 
+pytestmark = pytest.mark.unit
+
 START, GOAL = (0, 0), (19, 19)
 
 

@@ -23,6 +23,8 @@ from wmr_planner.grid import PlanningGrid
 from wmr_planner.maps import thesis_scenario
 from wmr_planner.result import Budget
 
+pytestmark = pytest.mark.unit
+
 ANTS = 4000
 CORRIDOR = PlanningGrid.from_lethal(np.zeros((1, 3), dtype=bool))
 

@@ -17,6 +17,8 @@ from wmr_planner.result import Budget
 
 from support.references import networkx_grid
 
+pytestmark = pytest.mark.unit
+
 MOVINGAI = REPO_ROOT / 'data' / 'movingai'
 
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import networkx as nx
 import numpy as np
@@ -24,18 +22,7 @@ from wmr_planner.result import Budget
 
 from support.references import networkx_grid
 
-CORE_MODULES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
-                'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',
-                'wmr_planner.config', 'wmr_planner.errors', 'wmr_planner.result',
-                'wmr_planner.thesis_tables']
-
-
-def test_cores_import_without_rclpy() -> None:
-    code = ("import sys\nsys.modules['rclpy'] = None\n"
-            + ''.join(f'import {name}\n' for name in CORE_MODULES)
-            + "assert sys.modules['rclpy'] is None\n")
-    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+pytestmark = pytest.mark.unit
 
 
 def test_world_cell_conversions_follow_the_message_layout() -> None:

@@ -4,8 +4,9 @@ The static checks read every module's source (imports inside functions included,
 import cannot hide a circle or an rclpy dependency) and build the import graph of the wmr
 packages. The runtime check imports every core in a fresh interpreter with rclpy blocked.
 
-wmr_planner is checked by test_grid.py's runtime test; its import circles are being removed by
-its own rewrite (issue 15, task P), after which it joins PACKAGES here.
+wmr_planner's cores are checked by the runtime test at the end (PLANNER_CORES); its import
+circles are being removed by its own rewrite (issue 15, task P), after which it joins PACKAGES
+here.
 """
 
 from __future__ import annotations
@@ -181,3 +182,18 @@ def test_every_core_imports_with_rclpy_unavailable() -> None:
                             timeout=300)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == 'ok'
+
+
+PLANNER_CORES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
+                 'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',
+                 'wmr_planner.config', 'wmr_planner.errors', 'wmr_planner.result',
+                 'wmr_planner.thesis_tables']
+
+
+@pytest.mark.slow
+def test_planner_cores_import_without_rclpy() -> None:
+    code = ("import sys\nsys.modules['rclpy'] = None\n"
+            + ''.join(f'import {name}\n' for name in PLANNER_CORES)
+            + "assert sys.modules['rclpy'] is None\n")
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

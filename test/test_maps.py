@@ -26,6 +26,8 @@ from wmr_planner.maps import (
     thesis_scenario,
 )
 
+pytestmark = pytest.mark.unit
+
 MOVINGAI = REPO_ROOT / 'data' / 'movingai'
 
 

@@ -67,6 +67,34 @@ def test_a_stale_or_missing_table_is_found(tmp_path) -> None:
         script.render('sim', 'no table here')
 
 
+def test_architecture_doc_lists_every_parameter_with_its_default() -> None:
+    """The planner's section has a row per parameter with its default (written here
+    independently of the table generator), range or choices and read-only flag; that the
+    rows are exactly the generated table is test_parameter_docs'."""
+    text = (REPO_ROOT / 'docs' / 'architecture.md').read_text()
+    section = text[text.index('### wmr_planner: planner'):]
+    section = section[section.index('<!-- parameter table: planner -->'):]
+    section = section[:section.index('<!-- end of parameter table -->')]
+    for parameter in PLANNER_PARAMETERS:
+        default = parameter.default
+        shown = (f'`{default}`' if isinstance(default, str) and default else '`""`'
+                 if isinstance(default, str) else str(default).lower()
+                 if isinstance(default, bool) else str(default))
+        assert f'| `{parameter.name}` | ' in section, parameter.name
+        row = section[section.index(f'| `{parameter.name}` | '):].split('\n', 1)[0]
+        assert f'| {shown} |' in row, (parameter.name, shown, row)
+        allowed = row.split(' | ')[4]  # parameter | type | default | unit | range | ...
+        if parameter.choices:
+            assert allowed == ', '.join(parameter.choices), (parameter.name, row)
+        elif parameter.low is None:
+            assert allowed == '', (parameter.name, row)
+        else:
+            low, high = (float(bound) for bound in allowed.strip('[]').split(', '))
+            assert (low, high) == (parameter.low, parameter.high), (parameter.name, row)
+        assert row.count('| yes |') == parameter.read_only, (parameter.name, row)
+    assert section.count('\n| `') == len(PLANNER_PARAMETERS.specs)
+
+
 @pytest.fixture
 def context(ros_domain: int):
     ctx = rclpy.Context()

@@ -18,7 +18,7 @@ from wmr_planner import astar
 from wmr_planner.grid import OCCUPIED, PlanningGrid
 from wmr_planner.maps import load_map_yaml, thesis_scenario
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.graph, pytest.mark.timeout(300)]
 
 
 def latched_qos():
@@ -349,38 +349,6 @@ def test_bad_map_file_keeps_serving_and_bad_parameters_exit(graph, ros_probe) ->
     assert bad.returncode == 2  # as every wmr node: a bad start-up value is exit 2, one line
     assert 'cannot start: invalid ACO parameter: rho must be in (0, 1)' in bad.output()
     assert 'Traceback' not in bad.output()
-
-
-def test_architecture_doc_lists_every_parameter_with_its_default() -> None:
-    """The planner's section has a row per parameter with its default (written here
-    independently of the table generator), range or choices and read-only flag; that the
-    rows are exactly the generated table is test_parameter_docs'."""
-    from conftest import REPO_ROOT
-
-    from wmr_planner.config import PLANNER_PARAMETERS
-
-    text = (REPO_ROOT / 'docs' / 'architecture.md').read_text()
-    section = text[text.index('### wmr_planner: planner'):]
-    section = section[section.index('<!-- parameter table: planner -->'):]
-    section = section[:section.index('<!-- end of parameter table -->')]
-    for parameter in PLANNER_PARAMETERS:
-        default = parameter.default
-        shown = (f'`{default}`' if isinstance(default, str) and default else '`""`'
-                 if isinstance(default, str) else str(default).lower()
-                 if isinstance(default, bool) else str(default))
-        assert f'| `{parameter.name}` | ' in section, parameter.name
-        row = section[section.index(f'| `{parameter.name}` | '):].split('\n', 1)[0]
-        assert f'| {shown} |' in row, (parameter.name, shown, row)
-        allowed = row.split(' | ')[4]  # parameter | type | default | unit | range | ...
-        if parameter.choices:
-            assert allowed == ', '.join(parameter.choices), (parameter.name, row)
-        elif parameter.low is None:
-            assert allowed == '', (parameter.name, row)
-        else:
-            low, high = (float(bound) for bound in allowed.strip('[]').split(', '))
-            assert (low, high) == (parameter.low, parameter.high), (parameter.name, row)
-        assert row.count('| yes |') == parameter.read_only, (parameter.name, row)
-    assert section.count('\n| `') == len(PLANNER_PARAMETERS.specs)
 
 
 def test_readme_request_example_prints_what_the_readme_says(graph, ros_probe) -> None:

@@ -22,6 +22,8 @@ from wmr_planner.maps import thesis_scenario
 from wmr_planner.planning import PLANNERS, plan_path
 from wmr_planner.result import Budget
 
+pytestmark = pytest.mark.unit
+
 
 def assert_valid_grid_path(grid: PlanningGrid, cells: np.ndarray, start, goal) -> None:
     assert tuple(cells[0]) == start and tuple(cells[-1]) == goal

@@ -14,6 +14,8 @@ from conftest import REPO_ROOT
 
 from wmr_planner.thesis_tables import TABLE_4_7, TABLE_4_10
 
+pytestmark = pytest.mark.slow
+
 SCRIPT = REPO_ROOT / 'scripts' / 'reproduce_thesis.py'
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 

@@ -21,6 +21,8 @@ from wmr_planner.smoothing import (
     smooth,
 )
 
+pytestmark = pytest.mark.unit
+
 
 def sampled_clearance(grid: PlanningGrid, a, b, samples: int = 400) -> tuple[float, bool]:
     """(min distance [m] to a lethal square, whether any sample lies in a blocked cell)."""
