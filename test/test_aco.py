@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from test_planning import assert_valid_grid_path
 
 from wmr_planner import aco, astar
 from wmr_planner.aco import AcoParams
@@ -14,6 +13,8 @@ from wmr_planner.errors import NoValidPath, PlannerTimedOut
 from wmr_planner.grid import PlanningGrid, octile_distance
 from wmr_planner.maps import circle_scenario, thesis_scenario
 from wmr_planner.result import Budget
+
+from support.planning import assert_valid_grid_path
 
 pytestmark = pytest.mark.unit
 

@@ -14,7 +14,6 @@ import tracemalloc
 
 import numpy as np
 import pytest
-from test_planning import assert_valid_grid_path
 
 from wmr_planner import aco, astar
 from wmr_planner.abstraction import cluster_graph
@@ -24,6 +23,8 @@ from wmr_planner.grid import PlanningGrid
 from wmr_planner.maps import office_floor
 from wmr_planner.pheromone import Trail, TrailStore
 from wmr_planner.result import Budget
+
+from support.planning import assert_valid_grid_path
 
 GRAPH = AcoParams(max_grid_cells=0, cluster_size=8)
 

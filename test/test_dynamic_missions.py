@@ -33,6 +33,7 @@ from mcap_ros2.decoder import DecoderFactory
 from wmr_sim.scenario_gen import generate
 
 from support.dynamic_truth import clearances
+from support.readme import readme_commands
 
 pytestmark = pytest.mark.slow
 
@@ -112,8 +113,6 @@ def test_twenty_seeded_dynamic_scenarios_reached_and_never_touched(tmp_path) -> 
 
 
 def readme_dynamic_command() -> list[str]:
-    from test_readme_commands import readme_commands
-
     (command,) = [c for c in readme_commands()
                   if c.startswith('python scripts/mission.py --dynamic')]
     return shlex.split(command)

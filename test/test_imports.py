@@ -197,3 +197,26 @@ def test_planner_cores_import_without_rclpy() -> None:
             + "assert sys.modules['rclpy'] is None\n")
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def _test_module_imports(source: str) -> list[str]:
+    """The test_* modules a test source imports, lazily or not."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        names = ([alias.name for alias in node.names] if isinstance(node, ast.Import) else
+                 [node.module or ''] if isinstance(node, ast.ImportFrom) and not node.level
+                 else [])
+        found += [name for name in names if name.split('.')[0].startswith('test_')]
+    return found
+
+
+@pytest.mark.unit
+def test_no_test_module_imports_another_test_module() -> None:
+    """Helpers shared by test modules live in test/support (conftest's docstring)."""
+    assert _test_module_imports('def f():\n    from test_mission import assert_reached\n'
+                                'import test_planning as p\n') == ['test_planning', 'test_mission']
+    paths = sorted((REPO_ROOT / 'test').rglob('*.py'))
+    assert len(paths) > 90
+    found = {f'{path.relative_to(REPO_ROOT)}: {name}' for path in paths
+             for name in _test_module_imports(path.read_text())}
+    assert found == set()

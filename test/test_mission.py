@@ -29,12 +29,12 @@ from wmr_planner.maps import thesis_scenario
 from wmr_sim.bag import BagReader
 
 from support.foxglove import layout_frames, layout_paths, load_layout, path_problem
+from support.missions import assert_reached
 from support.references import networkx_grid
 
 pytestmark = pytest.mark.graph
 
 MISSION = REPO_ROOT / 'scripts' / 'mission.py'
-GOAL_TOLERANCE = 0.1  # [m] the controller's default goal_tolerance
 
 
 def run_mission(domain: int, out: Path, *args: str, timeout: float = 240.0):
@@ -52,16 +52,6 @@ def reachable(grid: PlanningGrid, start: tuple[float, float], goal: tuple[float,
     graph = networkx_grid(np.asarray(grid.blocked))
     a, b = grid.world_to_cell(*start), grid.world_to_cell(*goal)
     return a in graph and b in graph and nx.has_path(graph, a, b)
-
-
-def assert_reached(code: int, output: str, summary: dict) -> None:
-    assert code == 0, output[-4000:]
-    assert summary['reached'] is True and summary['error'] is None, summary
-    assert summary['reach_time'] > 0
-    assert summary['min_clearance'] > 0, f'collision: {summary}'
-    assert summary['plan_length'] > 0 and summary['optimal_length'] > 0
-    goal = summary['goal']
-    assert math.dist(summary['final_position'], goal) <= GOAL_TOLERANCE + 0.05, summary
 
 
 def test_default_mission_reaches_the_goal(ros_domain: int, tmp_path: Path) -> None:

@@ -23,12 +23,13 @@ import pytest
 from conftest import REPO_ROOT
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
-from test_mission import assert_reached
-from test_readme_commands import readme_commands
 
 from wmr_planner.config import DEFAULT_ROBOT_RADIUS
 from wmr_planner.grid import PlanningGrid
 from wmr_planner.maps import load_map_yaml
+
+from support.missions import assert_reached
+from support.readme import readme_commands
 
 pytestmark = pytest.mark.slow  # about 25 s of mission: the whole graph on a 1.7M-cell map
 

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from test_smoothing import sampled_clearance
 
 from wmr_planner.errors import (
     GoalOccupied,
@@ -22,17 +21,9 @@ from wmr_planner.maps import thesis_scenario
 from wmr_planner.planning import PLANNERS, plan_path
 from wmr_planner.result import Budget
 
+from support.planning import assert_valid_grid_path, sampled_clearance
+
 pytestmark = pytest.mark.unit
-
-
-def assert_valid_grid_path(grid: PlanningGrid, cells: np.ndarray, start, goal) -> None:
-    assert tuple(cells[0]) == start and tuple(cells[-1]) == goal
-    for (x0, y0), (x1, y1) in zip(cells[:-1], cells[1:]):
-        assert max(abs(x1 - x0), abs(y1 - y0)) == 1, 'not an 8-connected step'
-        assert 0 <= x1 < grid.width and 0 <= y1 < grid.height
-        assert not grid.blocked[y1, x1], 'through a blocked cell'
-        if x1 != x0 and y1 != y0:
-            assert not grid.blocked[y0, x1] and not grid.blocked[y1, x0], 'cuts a corner'
 
 
 @pytest.mark.parametrize('planner', sorted(PLANNERS))

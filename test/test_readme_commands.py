@@ -15,6 +15,8 @@ import sys
 import pytest
 from conftest import REPO_ROOT
 
+from support.readme import readme_commands
+
 README = (REPO_ROOT / 'README.md').read_text()
 
 # README command -> the test (file::function) or CI step that runs it
@@ -92,11 +94,6 @@ COVERED = {
     '{w: 1.0}}}, law: f5mpi, planner_id: aco}"':
         'test_readme_commands.py::test_send_goal_command_as_rclpy_sends_it',
 }
-
-
-def readme_commands() -> list[str]:
-    return [line.strip() for block in re.findall(r'```bash\n(.*?)```', README, flags=re.DOTALL)
-            for line in block.splitlines() if line.strip() and not line.startswith('#')]
 
 
 @pytest.mark.unit

@@ -21,25 +21,9 @@ from wmr_planner.smoothing import (
     smooth,
 )
 
+from support.planning import sampled_clearance
+
 pytestmark = pytest.mark.unit
-
-
-def sampled_clearance(grid: PlanningGrid, a, b, samples: int = 400) -> tuple[float, bool]:
-    """(min distance [m] to a lethal square, whether any sample lies in a blocked cell)."""
-    t = np.linspace(0.0, 1.0, samples)[:, None]
-    points = np.asarray(a) + t * (np.asarray(b) - np.asarray(a))
-    ox, oy = grid.occupancy.origin
-    res = grid.resolution
-    iy, ix = np.nonzero(grid.lethal)
-    x0, y0 = ox + ix * res, oy + iy * res
-    dx = np.maximum(np.maximum(x0[None] - points[:, :1], points[:, :1] - (x0[None] + res)), 0)
-    dy = np.maximum(np.maximum(y0[None] - points[:, 1:], points[:, 1:] - (y0[None] + res)), 0)
-    clearance = float(np.hypot(dx, dy).min()) if len(ix) else math.inf
-    cells = np.floor((points - (ox, oy)) / res).astype(int)
-    inside = (cells[:, 0] >= 0) & (cells[:, 0] < grid.width) & (cells[:, 1] >= 0) & \
-        (cells[:, 1] < grid.height)
-    hits = grid.blocked[cells[inside, 1], cells[inside, 0]].any()
-    return clearance, bool(hits)
 
 
 @pytest.mark.parametrize('segment,box,expected', [
