@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import configparser
 import importlib
 import json
 import math
@@ -239,12 +240,26 @@ def _readme_executables() -> list[tuple[str, str]]:
     return rows
 
 
+def _setup_cfgs() -> dict[str, configparser.ConfigParser]:
+    """package -> its setup.cfg, for every Python package (its setup.py only calls setup())."""
+    configs = {}
+    for setup in sorted((REPO_ROOT / 'src').glob('*/setup.py')):
+        assert setup.read_text().split('\n', 1)[1] == 'from setuptools import setup\n\nsetup()\n', \
+            f'{setup}: the configuration belongs in setup.cfg'
+        config = configparser.ConfigParser(interpolation=None)
+        assert config.read(setup.parent / 'setup.cfg'), f'{setup.parent}/setup.cfg missing'
+        configs[setup.parent.name] = config
+    assert len(configs) == 4, configs
+    return configs
+
+
 @pytest.mark.unit
 def test_readme_names_every_console_script() -> None:
     declared = set()
-    for setup in (REPO_ROOT / 'src').glob('*/setup.py'):
-        for exe in re.findall(r"'(\w+) = [\w.]+:main'", setup.read_text()):
-            declared.add((setup.parent.name, exe))
+    for package, config in _setup_cfgs().items():
+        scripts = config.get('options.entry_points', 'console_scripts', fallback='')
+        for exe in re.findall(r'^(\w+) = [\w.]+:main$', scripts, flags=re.MULTILINE):
+            declared.add((package, exe))
     assert declared == set(_readme_executables())
 
 
@@ -348,8 +363,8 @@ def test_license_file_is_the_apache_license_every_package_declares() -> None:
     assert 'END OF TERMS AND CONDITIONS' in text
     for xml in (REPO_ROOT / 'src').glob('*/package.xml'):
         assert re.findall(r'<license>([^<]+)</license>', xml.read_text()) == ['Apache-2.0'], xml
-    for setup in (REPO_ROOT / 'src').glob('*/setup.py'):
-        assert "license='Apache-2.0'" in setup.read_text(), setup
+    for package, config in _setup_cfgs().items():
+        assert config['metadata']['license'] == 'Apache-2.0', package
 
 
 def _git_identities() -> set[tuple[str, str]]:
@@ -363,6 +378,7 @@ def _git_identities() -> set[tuple[str, str]]:
 @pytest.mark.slow
 def test_package_metadata_names_a_real_maintainer_and_one_version() -> None:
     identities = _git_identities()
+    configs = _setup_cfgs()
     versions = set()
     for xml_path in sorted((REPO_ROOT / 'src').glob('*/package.xml')):
         xml = xml_path.read_text()
@@ -370,11 +386,11 @@ def test_package_metadata_names_a_real_maintainer_and_one_version() -> None:
         email, name = maintainer
         assert (name, email) in identities, f'{xml_path}: {name} <{email}> is not in git log'
         (version,) = re.findall(r'<version>([^<]+)</version>', xml)
-        setup = xml_path.parent / 'setup.py'
-        if setup.exists():
-            text = setup.read_text()
-            assert f"version='{version}'" in text and f"maintainer='{name}'" in text and \
-                f"maintainer_email='{email}'" in text, setup
+        config = configs.get(xml_path.parent.name)
+        if config is not None:
+            metadata = config['metadata']
+            assert (metadata['version'], metadata['maintainer'], metadata['maintainer_email']) \
+                == (version, name, email), xml_path.parent / 'setup.cfg'
         if xml_path.parent.name.startswith('wmr_'):
             versions.add(version)
     # one version for the workspace's own packages, past the 0.1.0 they were first written as
