@@ -11,6 +11,7 @@ from geometry_msgs.msg import Quaternion
 
 from wmr_common.geometry import (
     MAX_COORDINATE,
+    checked_grid,
     position_problem,
     quaternion_z_w,
     yaw_from_quaternion,
@@ -58,3 +59,24 @@ def test_stamps_round_trip_exactly() -> None:
         stamp = to_time(nanoseconds)
         assert isinstance(stamp, Time) and stamp_ns(stamp) == nanoseconds
     assert seconds(Time(sec=2, nanosec=500_000_000)) == 2.5
+
+
+def test_checked_grid_is_a_read_only_bool_grid_with_float_geometry() -> None:
+    cells, resolution, origin = checked_grid([[0, 1, 0], [2, 0, 0]], 1, (-1, 2), 'blocked')
+    assert cells.dtype == np.bool_ and cells.flags.c_contiguous and not cells.flags.writeable
+    np.testing.assert_array_equal(cells, [[False, True, False], [True, False, False]])
+    assert (resolution, origin) == (1.0, (-1.0, 2.0))
+    assert type(resolution) is float and all(type(v) is float for v in origin)
+
+
+@pytest.mark.parametrize('cells,resolution,origin,match', [
+    (np.zeros(4), 1.0, (0.0, 0.0), r'static must be a non-empty 2-D grid, got shape \(4,\)'),
+    (np.zeros((0, 3)), 1.0, (0.0, 0.0), 'static must be a non-empty 2-D grid'),
+    (np.zeros((2, 2)), 0.0, (0.0, 0.0), 'resolution must be a finite number > 0 m, got 0.0'),
+    (np.zeros((2, 2)), math.nan, (0.0, 0.0), 'resolution must be a finite number > 0 m'),
+    (np.zeros((2, 2)), 0.5, (0.0, math.inf), 'origin must be two finite numbers'),
+    (np.zeros((2, 2)), 0.5, (0.0,), 'origin must be two finite numbers'),
+])
+def test_checked_grid_refuses_what_no_map_is(cells, resolution, origin, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        checked_grid(cells, resolution, origin, 'static')

@@ -5,7 +5,8 @@ rclpy-free (cores and scripts may import them):
 - ``parameters``: :class:`ParameterSpec` / :class:`ParameterTable`, one table per node, and the
   Markdown tables the docs are generated from;
 - ``stamps``: builtin_interfaces/Time <-> integer nanoseconds;
-- ``geometry``: yaw <-> quaternion, the coordinate limit every node enforces;
+- ``geometry``: yaw <-> quaternion, the coordinate limit every node enforces, the check of a
+  static map grid;
 - ``matching``: the "N subscription(s) matched" report nodes log for their publishers;
 - ``errors``: :class:`StartupError`.
 

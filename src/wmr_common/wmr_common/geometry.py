@@ -1,9 +1,11 @@
-"""Planar pose helpers shared by the nodes and the report (no rclpy here).
+"""Planar pose and map helpers shared by the nodes, the cores and the report (no rclpy here).
 
 Headings follow REP-103: counter-clockwise from x about z, in radians. ``MAX_COORDINATE`` is the
 largest position magnitude any wmr node accepts: a finite but huge coordinate (1.7e308) makes
 distances overflow to infinity, so every input that carries a position (goals, waypoints,
 odometry, the robot's initial pose, the mission's start) is checked against it.
+:func:`checked_grid` is the one check of a static map handed to a core that keeps it (the
+world's lidar and contact detector, the planner's obstacle layer).
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['MAX_COORDINATE', 'position_problem', 'quaternion_z_w', 'yaw_from_quaternion',
-           'yaw_of']
+__all__ = ['MAX_COORDINATE', 'checked_grid', 'position_problem', 'quaternion_z_w',
+           'yaw_from_quaternion', 'yaw_of']
 
 MAX_COORDINATE = 1e6  # [m] |x|, |y| beyond this are refused: 1000 km is no wheeled-robot map
 
@@ -43,3 +45,23 @@ def position_problem(*coordinates: float) -> str | None:
         if abs(value) > MAX_COORDINATE:
             return f'{value:g} m is beyond the {MAX_COORDINATE:g} m limit'
     return None
+
+
+def checked_grid(cells: Any, resolution: float, origin: tuple[float, float], name: str
+                 ) -> tuple[np.ndarray, float, tuple[float, float]]:
+    """A static map's cells, resolution and origin, checked: (read-only contiguous bool
+    (height, width) copy or view, resolution [m/cell] as a float, origin [m] as two floats).
+
+    Raises:
+        ValueError: the cells (``name`` in the message) are not a non-empty 2-D grid, the
+            resolution is not a finite number > 0, or the origin is not two finite numbers.
+    """
+    cells = np.ascontiguousarray(cells, dtype=np.bool_)
+    if cells.ndim != 2 or 0 in cells.shape:
+        raise ValueError(f'{name} must be a non-empty 2-D grid, got shape {cells.shape}')
+    if not (math.isfinite(resolution) and resolution > 0.0):
+        raise ValueError(f'resolution must be a finite number > 0 m, got {resolution}')
+    if len(origin) != 2 or not all(math.isfinite(float(v)) for v in origin):
+        raise ValueError(f'origin must be two finite numbers [m], got {origin}')
+    cells.setflags(write=False)
+    return cells, float(resolution), (float(origin[0]), float(origin[1]))

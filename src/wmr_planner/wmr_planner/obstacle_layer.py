@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from wmr_common.geometry import checked_grid
 from wmr_planner.raytrace import cast_ray, max_cells_on_ray
 
 __all__ = ['CellBounds', 'LayerUpdate', 'ObstacleLayer', 'ObstacleLayerParams']
@@ -197,19 +198,10 @@ class ObstacleLayer:
     def __init__(self, static: np.ndarray, resolution: float,
                  origin: tuple[float, float] = (0.0, 0.0),
                  params: ObstacleLayerParams = ObstacleLayerParams()) -> None:
-        static = np.ascontiguousarray(static, dtype=np.bool_)
-        if static.ndim != 2 or 0 in static.shape:
-            raise ValueError(f'static must be a non-empty 2-D grid, got shape {static.shape}')
-        if not (math.isfinite(resolution) and resolution > 0.0):
-            raise ValueError(f'resolution must be a finite number > 0 m, got {resolution}')
-        if len(origin) != 2 or not all(math.isfinite(float(v)) for v in origin):
-            raise ValueError(f'origin must be two finite numbers [m], got {origin}')
-        static.setflags(write=False)
-        self.static = static
-        self.resolution = float(resolution)
-        self.origin = (float(origin[0]), float(origin[1]))
+        self.static, self.resolution, self.origin = checked_grid(static, resolution, origin,
+                                                                 'static')
         self.params = params
-        self._overlay = np.zeros_like(static)
+        self._overlay = np.zeros_like(self.static)
         reach = max(params.raytrace_max_range, params.obstacle_max_range)
         self._cells = np.zeros(max_cells_on_ray(reach + params.static_tolerance, resolution),
                                dtype=np.int64)

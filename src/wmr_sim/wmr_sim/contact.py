@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wmr_common.geometry import checked_grid
+
 __all__ = ['ROBOT_RADIUS', 'Contact', 'ContactDetector', 'CellDistance', 'distance_to_cells',
            'distance_to_discs']
 
@@ -131,18 +133,12 @@ class ContactDetector:
     def __init__(self, blocked: np.ndarray, resolution: float,
                  origin: tuple[float, float] = (0.0, 0.0), robot_radius: float = ROBOT_RADIUS,
                  reach: float = 2.0) -> None:
-        blocked = np.asarray(blocked, dtype=bool)
-        if blocked.ndim != 2 or 0 in blocked.shape:
-            raise ValueError(f'blocked must be a non-empty 2-D grid, got shape {blocked.shape}')
-        if not (math.isfinite(resolution) and resolution > 0.0):
-            raise ValueError(f'resolution must be a finite number > 0 m, got {resolution}')
+        self.blocked, self.resolution, self.origin = checked_grid(blocked, resolution, origin,
+                                                                  'blocked')
         if not (math.isfinite(robot_radius) and robot_radius > 0.0):
             raise ValueError(f'robot_radius must be a finite number > 0 m, got {robot_radius}')
         if not (math.isfinite(reach) and reach >= robot_radius):
             raise ValueError(f'reach must be finite and >= robot_radius, got {reach}')
-        self.blocked = blocked
-        self.resolution = float(resolution)
-        self.origin = (float(origin[0]), float(origin[1]))
         self.robot_radius = float(robot_radius)
         self.reach = float(reach)
         self.contacts: list[Contact] = []

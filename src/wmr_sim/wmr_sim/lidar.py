@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from wmr_common.geometry import checked_grid
 from wmr_planner.raytrace import cast_ray
 
 __all__ = ['LidarParams', 'Lidar', 'cast_scan']
@@ -159,17 +160,8 @@ class Lidar:
     def __init__(self, blocked: np.ndarray, resolution: float,
                  origin: tuple[float, float] = (0.0, 0.0), params: LidarParams = LidarParams(),
                  seed: int = 0) -> None:
-        blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
-        if blocked.ndim != 2 or 0 in blocked.shape:
-            raise ValueError(f'blocked must be a non-empty 2-D grid, got shape {blocked.shape}')
-        if not (math.isfinite(resolution) and resolution > 0.0):
-            raise ValueError(f'resolution must be a finite number > 0 m, got {resolution}')
-        if len(origin) != 2 or not all(math.isfinite(float(v)) for v in origin):
-            raise ValueError(f'origin must be two finite numbers [m], got {origin}')
-        blocked.setflags(write=False)
-        self.blocked = blocked
-        self.resolution = float(resolution)
-        self.origin = (float(origin[0]), float(origin[1]))
+        self.blocked, self.resolution, self.origin = checked_grid(blocked, resolution, origin,
+                                                                  'blocked')
         self.params = params
         self._angles = params.angles
         self._rng = np.random.default_rng(seed)
