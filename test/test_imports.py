@@ -187,7 +187,7 @@ def test_every_core_imports_with_rclpy_unavailable() -> None:
 PLANNER_CORES = ['wmr_planner.grid', 'wmr_planner.maps', 'wmr_planner.astar', 'wmr_planner.aco',
                  'wmr_planner.aco_thesis', 'wmr_planner.smoothing', 'wmr_planner.planning',
                  'wmr_planner.config', 'wmr_planner.errors', 'wmr_planner.result',
-                 'wmr_planner.thesis_tables']
+                 'wmr_planner.thesis_tables', 'wmr_planner.lru']
 
 
 @pytest.mark.slow

@@ -31,7 +31,6 @@ import sys
 import threading
 import time
 import traceback
-from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -62,6 +61,7 @@ from wmr_planner.errors import (
     StartOutsideMap,
 )
 from wmr_planner.grid import OccupancyGrid, PlanningGrid
+from wmr_planner.lru import LruCache
 from wmr_planner.pheromone import TrailStore
 from wmr_planner.planning import plan_path, prepare, warm_up
 from wmr_planner.replanning_node import Replanning
@@ -174,40 +174,6 @@ class PreparedMap:
         return f'map ready in {sum(self.timings.values()):.3f} s ({parts})'
 
 
-class RequestMapCache:
-    """Request maps prepared before, by content; at most ``capacity`` (least recently used
-    dropped first). Thread-safe; a map being prepared by one request is prepared once."""
-
-    def __init__(self) -> None:
-        self._maps: OrderedDict[bytes, PreparedMap] = OrderedDict()
-        self._lock = threading.Lock()
-
-    def get(self, key: bytes) -> PreparedMap | None:
-        with self._lock:
-            prepared = self._maps.get(key)
-            if prepared is not None:
-                self._maps.move_to_end(key)
-            return prepared
-
-    def put(self, key: bytes, prepared: PreparedMap, capacity: int) -> None:
-        with self._lock:
-            if capacity <= 0:
-                self._maps.clear()
-                return
-            self._maps[key] = prepared
-            self._maps.move_to_end(key)
-            while len(self._maps) > capacity:
-                self._maps.popitem(last=False)
-
-    def clear(self) -> None:
-        with self._lock:
-            self._maps.clear()
-
-    def __len__(self) -> int:
-        with self._lock:
-            return len(self._maps)
-
-
 class PlannerNode(Node):
     """Serves PlanPath with the ACO, thesis ACO and A* planners on its own or a given map."""
 
@@ -225,7 +191,10 @@ class PlannerNode(Node):
                                           admit=self.admit_parameters)
         self.config = build_config(self.parameters.values)
         self.map_error = ''
-        self.request_maps = RequestMapCache()
+        # request maps prepared before, by content: request_map_cache of them, least recently
+        # used out
+        self.request_maps: LruCache[bytes, PreparedMap] = LruCache(
+            self.config.request_map_cache)
         self.slots = threading.BoundedSemaphore(self.config.max_concurrent_plans)
         self.odometry: tuple[float, float] | None = None
         self.map_publisher = self.create_publisher(OccupancyGridMsg, 'map', LATCHED)
@@ -274,7 +243,8 @@ class PlannerNode(Node):
         map_changed = config.map_key() != self.config.map_key()
         self.config = config
         self.replanning.configure(config.replan)
-        if config.request_map_cache == 0 or map_changed:
+        self.request_maps.resize(config.request_map_cache)
+        if map_changed:
             self.request_maps.clear()
         if prepared is not None:
             self.install_map(prepared, publish=map_changed)
@@ -446,7 +416,7 @@ class PlannerNode(Node):
                                   f'cells) did not fit in max_planning_time='
                                   f'{config.max_planning_time} s: {error}') from None
         prepared = PreparedMap(grid, timings)
-        self.request_maps.put(key, prepared, config.request_map_cache)
+        self.request_maps.put(key, prepared)
         self.get_logger().info(f'request map {grid.width} x {grid.height}: '
                                f'{prepared.ready_text()}')
         return prepared
