@@ -11,6 +11,7 @@ from geometry_msgs.msg import Quaternion
 
 from wmr_common.geometry import (
     MAX_COORDINATE,
+    RowMajorCells,
     checked_grid,
     position_problem,
     quaternion_z_w,
@@ -80,3 +81,14 @@ def test_checked_grid_is_a_read_only_bool_grid_with_float_geometry() -> None:
 def test_checked_grid_refuses_what_no_map_is(cells, resolution, origin, match) -> None:
     with pytest.raises(ValueError, match=match):
         checked_grid(cells, resolution, origin, 'static')
+
+
+def test_row_major_cells_are_as_wide_as_a_row_and_as_high_as_a_column() -> None:
+    class Map(RowMajorCells):
+        def __init__(self, data: np.ndarray) -> None:
+            self.data = data
+
+    flat = np.arange(6)  # the message layout: index = iy * width + ix, width 3, height 2
+    grid = Map(flat.reshape(2, 3))
+    assert (grid.width, grid.height) == (3, 2)
+    assert grid.data[1, 2] == flat[1 * grid.width + 2]

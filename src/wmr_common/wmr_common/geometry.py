@@ -5,7 +5,8 @@ largest position magnitude any wmr node accepts: a finite but huge coordinate (1
 distances overflow to infinity, so every input that carries a position (goals, waypoints,
 odometry, the robot's initial pose, the mission's start) is checked against it.
 :func:`checked_grid` is the one check of a static map handed to a core that keeps it (the
-world's lidar and contact detector, the planner's obstacle layer).
+world's lidar and contact detector, the planner's obstacle layer); :class:`RowMajorCells` the
+one statement of the cell layout every map type shares.
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['MAX_COORDINATE', 'checked_grid', 'position_problem', 'quaternion_z_w',
-           'yaw_from_quaternion', 'yaw_of']
+__all__ = ['MAX_COORDINATE', 'RowMajorCells', 'checked_grid', 'position_problem',
+           'quaternion_z_w', 'yaw_from_quaternion', 'yaw_of']
 
 MAX_COORDINATE = 1e6  # [m] |x|, |y| beyond this are refused: 1000 km is no wheeled-robot map
 
@@ -65,3 +66,19 @@ def checked_grid(cells: Any, resolution: float, origin: tuple[float, float], nam
         raise ValueError(f'origin must be two finite numbers [m], got {origin}')
     cells.setflags(write=False)
     return cells, float(resolution), (float(origin[0]), float(origin[1]))
+
+
+class RowMajorCells:
+    """A map whose ``data`` is ``data[iy, ix]``, (height, width), row 0 at the bottom: the
+    nav_msgs/OccupancyGrid layout (``index = iy * width + ix``). A mixin for the map types (the
+    planner's grid, the report's map): its width and height are the array's."""
+
+    data: np.ndarray
+
+    @property
+    def width(self) -> int:
+        return int(self.data.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.data.shape[0])

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from wmr_common.geometry import RowMajorCells
 from wmr_planner.errors import InvalidMap
 from wmr_planner.result import CLOCK_EVERY, SLICE, Budget, spend
 
@@ -109,7 +110,7 @@ def _cell_index(offset: float, cells: int) -> int:
 
 
 @dataclass(frozen=True, eq=False)
-class OccupancyGrid:
+class OccupancyGrid(RowMajorCells):
     """A nav_msgs/OccupancyGrid as arrays: ``data`` (height, width) int8, row 0 at the bottom."""
 
     data: np.ndarray
@@ -149,14 +150,6 @@ class OccupancyGrid:
             raise InvalidMap(f'map data has {flat.size} values but width x height is '
                              f'{width} x {height} = {width * height}')
         return cls(flat.reshape(height, width), resolution, origin)
-
-    @property
-    def width(self) -> int:
-        return int(self.data.shape[1])
-
-    @property
-    def height(self) -> int:
-        return int(self.data.shape[0])
 
     def lethal(self, occupied_threshold: int = 65, allow_unknown: bool = False) -> np.ndarray:
         """Cells a robot may never enter: occupancy >= threshold, and unknown unless allowed."""

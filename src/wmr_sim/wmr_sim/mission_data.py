@@ -12,13 +12,15 @@ from typing import Any
 
 import numpy as np
 
+from wmr_common.geometry import RowMajorCells
+
 __all__ = ['OCCUPIED_THRESHOLD', 'MissionData', 'OccupancyMap']
 
 OCCUPIED_THRESHOLD = 50  # occupancy [0..100] at and above which a map cell is an obstacle
 
 
 @dataclass
-class OccupancyMap:
+class OccupancyMap(RowMajorCells):
     """An occupancy grid: ``data[row, col]`` in [-1, 100], cell (0, 0) at ``origin``."""
 
     data: np.ndarray  # (height, width) int
@@ -26,14 +28,6 @@ class OccupancyMap:
     origin_x: float  # [m] map frame position of the grid's corner
     origin_y: float  # [m]
     origin_yaw: float = 0.0  # [rad]
-
-    @property
-    def width(self) -> int:
-        return int(self.data.shape[1])
-
-    @property
-    def height(self) -> int:
-        return int(self.data.shape[0])
 
     def extent(self) -> tuple[float, float, float, float]:
         """(left, right, bottom, top) [m] for imshow, ignoring any rotation of the origin."""
