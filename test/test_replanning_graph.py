@@ -125,9 +125,15 @@ def test_a_disc_on_the_route_is_layered_and_replanned_round(graph, ros_probe, tm
     assert event.planning_time > 0.0 and event.length > math.dist(START, GOAL)
     # the layer: the marked cells are the disc's (each within a cell diagonal of its circle)
     ros_probe.wait_for(lambda: layers.messages, 20.0, 'the obstacle layer')
-    ros_probe.wait_for(lambda: any((r.header.stamp.sec, r.header.stamp.nanosec)
-                                   == (event.header.stamp.sec, event.header.stamp.nanosec)
-                                   for r in routes.messages), 20.0, 'the replanned route')
+    def replanned() -> list[Path]:
+        # the planner's route of the event's stamp; a replan decided at the first odometry
+        # (t = 0) has the stamp of the route this test sent, which is not the replan
+        return [r for r in routes.messages
+                if (r.header.stamp.sec, r.header.stamp.nanosec)
+                == (event.header.stamp.sec, event.header.stamp.nanosec)
+                and [(p.pose.position.x, p.pose.position.y) for p in r.poses] != [START, GOAL]]
+
+    ros_probe.wait_for(replanned, 20.0, 'the replanned route')
     layer = layers.messages[-1]
     data = np.array(layer.data, dtype=np.int16).reshape(layer.info.height, layer.info.width)
     iy, ix = np.nonzero(data == 100)
@@ -136,8 +142,7 @@ def test_a_disc_on_the_route_is_layered_and_replanned_round(graph, ros_probe, tm
     gaps = np.hypot(centres[:, 0] - DISC[0], centres[:, 1] - DISC[1]) - DISC[2]
     assert np.all(np.abs(gaps) <= 0.5 * math.sqrt(2) / 2 + 1e-9)
     # the new route keeps the planner's clearance from the disc (independent: shapely)
-    new = next(r for r in routes.messages if (r.header.stamp.sec, r.header.stamp.nanosec)
-               == (event.header.stamp.sec, event.header.stamp.nanosec))
+    new = replanned()[0]
     line = shapely.LineString([(p.pose.position.x, p.pose.position.y) for p in new.poses])
     assert line.distance(shapely.Point(DISC[:2])) >= DISC[2] + PLANNER_RADIUS - 0.05
     # without its first point (the robot's position): it ends at the goal
