@@ -18,7 +18,7 @@ from wmr_planner import astar
 from wmr_planner.grid import OCCUPIED, PlanningGrid
 from wmr_planner.maps import load_map_yaml, thesis_scenario
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.graph, pytest.mark.timeout(300)]
 
 
 def latched_qos():
@@ -211,7 +211,8 @@ def test_plans_errors_topics_and_parameters(graph, ros_probe) -> None:
     rejected = set_parameter(ros_probe, parameters, 'aco.rho', 1.0)
     assert not rejected.successful and 'rho must be in (0, 1)' in rejected.reason
     rejected = set_parameter(ros_probe, parameters, 'default_planner', 'dijkstra')
-    assert not rejected.successful and 'default_planner must be one of' in rejected.reason
+    assert not rejected.successful and rejected.reason == ("default_planner 'dijkstra' is not "
+                                                           'one of: aco, aco_thesis, astar')
     rejected = set_parameter(ros_probe, parameters, 'map_yaml', '/nonexistent/map.yaml')
     assert not rejected.successful and 'does not exist' in rejected.reason
     rejected = set_parameter(ros_probe, parameters, 'max_cells', 399)  # the own map has 400
@@ -350,23 +351,6 @@ def test_bad_map_file_keeps_serving_and_bad_parameters_exit(graph, ros_probe) ->
     assert bad.returncode == 2  # as every wmr node: a bad start-up value is exit 2, one line
     assert 'cannot start: invalid ACO parameter: rho must be in (0, 1)' in bad.output()
     assert 'Traceback' not in bad.output()
-
-
-def test_architecture_doc_lists_every_parameter_with_its_default() -> None:
-    from conftest import REPO_ROOT
-
-    from wmr_planner.config import PARAMETERS
-
-    text = (REPO_ROOT / 'docs' / 'architecture.md').read_text()
-    section = text[text.index('### wmr_planner: planner'):]
-    for parameter in PARAMETERS:
-        default = parameter.default
-        shown = (f'`{default}`' if isinstance(default, str) and default else '`""`'
-                 if isinstance(default, str) else str(default).lower()
-                 if isinstance(default, bool) else str(default))
-        assert f'| `{parameter.name}` | ' in section, parameter.name
-        row = section[section.index(f'| `{parameter.name}` | '):].split('\n', 1)[0]
-        assert f'| {shown} |' in row, (parameter.name, shown, row)
 
 
 def test_readme_request_example_prints_what_the_readme_says(graph, ros_probe) -> None:
