@@ -15,12 +15,12 @@ its rules; results then depend on the trail as well as on the seed.
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from wmr_planner.lru import LruCache
 
 __all__ = ['Trail', 'TrailStore']
 
@@ -121,33 +121,13 @@ def _lookup(keys: np.ndarray, queries: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return keys[order][position] == queries, order[position]
 
 
-class TrailStore:
+class TrailStore(LruCache[int, Trail]):
     """The latest trail per goal cell, for one map; at most ``capacity`` goals (least recently
     used dropped first). Thread-safe."""
 
     def __init__(self, capacity: int = 32) -> None:
-        self.capacity = capacity
-        self._trails: OrderedDict[int, Trail] = OrderedDict()
-        self._lock = threading.Lock()
+        super().__init__(capacity)
 
-    def get(self, goal_cell: int) -> Trail | None:
-        with self._lock:
-            trail = self._trails.get(goal_cell)
-            if trail is not None:
-                self._trails.move_to_end(goal_cell)
-            return trail
-
-    def put(self, trail: Trail) -> None:
-        with self._lock:
-            self._trails[trail.goal_cell] = trail
-            self._trails.move_to_end(trail.goal_cell)
-            while len(self._trails) > self.capacity:
-                self._trails.popitem(last=False)
-
-    def clear(self) -> None:
-        with self._lock:
-            self._trails.clear()
-
-    def __len__(self) -> int:
-        with self._lock:
-            return len(self._trails)
+    def put(self, trail: Trail) -> None:  # type: ignore[override]
+        """Keep ``trail`` as its goal's latest."""
+        super().put(trail.goal_cell, trail)
