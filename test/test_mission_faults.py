@@ -209,9 +209,11 @@ def test_recorder_interrupted_mid_run_leaves_a_complete_bag(graph, ros_probe, tm
     # the recorder finds topics as they appear: wait until it has subscribed to the planner's
     # latched ones (the controller and the recorder on /waypoints; only the recorder on /map)
     node = ros_probe.node
+    # (and to /wheel_cmd beside the two motors: a CI run at load 4 stopped it before that)
     ros_probe.wait_for(lambda: node.count_subscribers('/waypoints') >= 2
-                       and node.count_subscribers('/map') >= 1, TIMEOUT,
-                       'the recorder subscribed to /map and /waypoints')
+                       and node.count_subscribers('/map') >= 1
+                       and node.count_subscribers('/wheel_cmd') >= 3, TIMEOUT,
+                       'the recorder subscribed to /map, /waypoints and /wheel_cmd')
     mission.wait_sim(1.0)
 
     assert processes['record'].stop(timeout=20.0) == 0  # SIGINT

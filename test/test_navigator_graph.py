@@ -141,6 +141,11 @@ def test_a_goal_succeeds_with_feedback_markers_and_the_law_it_names(graph, ros_p
     assert all(f.current_pose.header.frame_id == 'map' for f in feedback)
     times = [seconds(f.navigation_time) for f in feedback]
     assert times == sorted(times) and times[-1] > 4.0  # 29 m at <= 6 m/s: more than 4.8 s
+    # the probe reads its deep queues behind the robot: let it read the odometry up to the
+    # last feedback's stamp before comparing
+    last_stamp = max(seconds(f.current_pose.header.stamp) for f in feedback)
+    ros_probe.wait_for(lambda: seconds(watch.odom[-1].header.stamp) >= last_stamp, TIMEOUT,
+                       'the odometry of the last feedback')
     measured = {(o.pose.pose.position.x, o.pose.pose.position.y, seconds(o.header.stamp))
                 for o in watch.odom}
     for f in feedback:
