@@ -39,6 +39,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -752,15 +753,35 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         stop_graph(graph, progress)
-        if monitor is not None:
-            monitor.destroy_node()
-        rclpy.try_shutdown()
+        ros_down = shut_down_ros(monitor, progress)
 
     status = add_report(summary, args, out, status, progress)
     summary['wall_time'] = round(time.monotonic() - progress.began, 2)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     print_summary(summary, out)
+    if not ros_down:
+        os._exit(status)  # rclpy's exit handlers would wait for the shutdown that hangs
     return status
+
+
+def shut_down_ros(monitor: MissionMonitor | None, progress: Progress,
+                  timeout: float = 15.0) -> bool:
+    """Destroy the monitor node and shut rclpy down within ``timeout`` [s]; whether it did.
+
+    A clean-clone CI run once hung here for ten minutes after every node had exited and the
+    bag was closed; the report and the summary must not wait for that."""
+    def shut_down() -> None:
+        if monitor is not None:
+            monitor.destroy_node()
+        rclpy.try_shutdown()
+
+    worker = threading.Thread(target=shut_down, name='rclpy-shutdown', daemon=True)
+    worker.start()
+    worker.join(timeout)
+    if worker.is_alive():
+        progress(f'rclpy did not shut down within {timeout:g} s; reporting regardless')
+        return False
+    return True
 
 
 def _fmt(value: Any, unit: str, digits: int = 2) -> str:
