@@ -31,34 +31,45 @@ def assert_valid_path(grid: PlanningGrid, cells: np.ndarray, start, goal) -> Non
             assert not grid.blocked[y0, x1] and not grid.blocked[y1, x0]
 
 
-def random_case(rng: np.random.Generator):
-    width, height = rng.integers(6, 21, size=2)
-    lethal = rng.random((height, width)) < rng.uniform(0.05, 0.4)
-    grid = PlanningGrid.from_lethal(lethal)
+def with_random_ends(grid: PlanningGrid, rng: np.random.Generator):
+    """(grid, start, goal): two free cells drawn at random."""
     free = np.argwhere(~grid.blocked)
     (sy, sx), (gy, gx) = free[rng.integers(0, len(free), 2)]
     return grid, (int(sx), int(sy)), (int(gx), int(gy))
+
+
+def solved_like_networkx(grid: PlanningGrid, start, goal) -> bool:
+    """A* gives networkx's Dijkstra length along a valid path, or NoValidPath where networkx
+    finds none; whether there was a path."""
+    graph = networkx_grid(grid.blocked)
+    try:
+        expected = nx.dijkstra_path_length(graph, start, goal)
+    except nx.NetworkXNoPath:
+        with pytest.raises(NoValidPath, match='not reachable'):
+            astar.plan(grid, start, goal)
+        return False
+    result = astar.plan(grid, start, goal)
+    assert result.length == pytest.approx(expected, abs=1e-9), (start, goal)
+    assert_valid_path(grid, result.cells, start, goal)
+    assert result.length == pytest.approx(
+        sum(math.dist(a, b) for a, b in zip(result.cells[:-1], result.cells[1:])), abs=1e-9)
+    return True
+
+
+def random_case(rng: np.random.Generator):
+    width, height = rng.integers(6, 21, size=2)
+    lethal = rng.random((height, width)) < rng.uniform(0.05, 0.4)
+    return with_random_ends(PlanningGrid.from_lethal(lethal), rng)
 
 
 def test_astar_equals_networkx_dijkstra_on_200_random_maps() -> None:
     rng = np.random.default_rng(2013)
     solved = unreachable = 0
     for _ in range(200):
-        grid, start, goal = random_case(rng)
-        graph = networkx_grid(grid.blocked)
-        try:
-            expected = nx.dijkstra_path_length(graph, start, goal)
-        except nx.NetworkXNoPath:
-            with pytest.raises(NoValidPath, match='not reachable'):
-                astar.plan(grid, start, goal)
+        if solved_like_networkx(*random_case(rng)):
+            solved += 1
+        else:
             unreachable += 1
-            continue
-        result = astar.plan(grid, start, goal)
-        assert result.length == pytest.approx(expected, abs=1e-9)
-        assert_valid_path(grid, result.cells, start, goal)
-        assert result.length == pytest.approx(
-            sum(math.dist(a, b) for a, b in zip(result.cells[:-1], result.cells[1:])), abs=1e-9)
-        solved += 1
     assert solved > 150 and unreachable > 0  # both branches exercised
 
 
@@ -130,28 +141,12 @@ def rooms_case(rng: np.random.Generator):
         x, y = rng.integers(0, size, 2)
         w, h = rng.integers(1, 5, 2)
         lethal[y:y + h, x:x + w] = True
-    grid = PlanningGrid.from_lethal(lethal)
-    free = np.argwhere(~grid.blocked)
-    (sy, sx), (gy, gx) = free[rng.integers(0, len(free), 2)]
-    return grid, (int(sx), int(sy)), (int(gx), int(gy))
+    return with_random_ends(PlanningGrid.from_lethal(lethal), rng)
 
 
 def test_jump_point_search_equals_networkx_dijkstra_on_rooms_and_halls() -> None:
     rng = np.random.default_rng(11)
-    solved = 0
-    for _ in range(120):
-        grid, start, goal = rooms_case(rng)
-        graph = networkx_grid(grid.blocked)
-        try:
-            expected = nx.dijkstra_path_length(graph, start, goal)
-        except nx.NetworkXNoPath:
-            with pytest.raises(NoValidPath, match='not reachable'):
-                astar.plan(grid, start, goal)
-            continue
-        result = astar.plan(grid, start, goal)
-        assert result.length == pytest.approx(expected, abs=1e-9), (start, goal)
-        assert_valid_path(grid, result.cells, start, goal)
-        solved += 1
+    solved = sum(solved_like_networkx(*rooms_case(rng)) for _ in range(120))
     assert solved > 80
 
 
