@@ -70,19 +70,16 @@ def _is_free(free, width, height, x, y) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def _forced_straight(free, width, height, x, y, dx, dy) -> bool:
-    """Moving straight by (dx, dy) into (x, y): a cell beside it is free while the cell beside
-    the one behind is not, so no diagonal from behind reaches it (it must be reached from
-    here)."""
+def _forced_side(free, width, height, x, y, dx, dy, side) -> bool:
+    """Moving straight by (dx, dy) into (x, y): the cell beside it on ``side`` (+1 or -1 across
+    the move) is free while the cell beside the one behind is not, so no diagonal from behind
+    reaches it: it is a forced neighbour, reached from here. (:func:`_sweep` makes the same
+    test on whole rows, unrolled.)"""
     if dx != 0:
-        return ((_is_free(free, width, height, x, y + 1)
-                 and not _is_free(free, width, height, x - dx, y + 1))
-                or (_is_free(free, width, height, x, y - 1)
-                    and not _is_free(free, width, height, x - dx, y - 1)))
-    return ((_is_free(free, width, height, x + 1, y)
-             and not _is_free(free, width, height, x + 1, y - dy))
-            or (_is_free(free, width, height, x - 1, y)
-                and not _is_free(free, width, height, x - 1, y - dy)))
+        return (_is_free(free, width, height, x, y + side)
+                and not _is_free(free, width, height, x - dx, y + side))
+    return (_is_free(free, width, height, x + side, y)
+            and not _is_free(free, width, height, x + side, y - dy))
 
 
 # the four straight directions of a jump distance table, in its row order
@@ -93,7 +90,7 @@ STRAIGHT = ((1, 0), (-1, 0), (0, 1), (0, -1))
 def _sweep(free, width, height, direction, dx, dy, table, line, slice_end, work) -> int:
     """Fill ``table[direction]`` for the lines (rows) from ``line`` until the slice ends;
     returns the next line. table[c] = k > 0: moving (dx, dy) from cell c, the k-th cell is the
-    first jump point (a forced neighbour, :func:`_forced_straight`); k <= 0: -k free cells,
+    first jump point (a forced neighbour, :func:`_forced_side`); k <= 0: -k free cells,
     then a blocked cell or the edge, no jump point. Each cell's value is its next cell's plus
     one, so a row is swept against the direction (x) or the rows are taken in the order their
     next rows are done (y)."""
@@ -214,40 +211,28 @@ def _sign(value) -> int:
 
 
 @njit(cache=True, nogil=True)
-def _successor_directions(free, width, height, x, y, px, py):
-    """(n, 2) directions worth scanning from (x, y) reached from (px, py) (JPS pruning; the
-    start, with px < 0, scans all 8)."""
-    directions = np.empty((8, 2), dtype=np.int64)
+def _successor_directions(free, width, height, x, y, px, py, directions) -> int:
+    """Into ``directions`` (8, 2), the directions worth scanning from (x, y) reached from
+    (px, py) (JPS pruning; the start, with px < 0, scans all 8); returns their count."""
     if px < 0:
         for k in range(8):
             directions[k, 0], directions[k, 1] = DX[k], DY[k]
-        return directions
+        return 8
     dx, dy = _sign(x - px), _sign(y - py)
-    n = 0
     if dx != 0 and dy != 0:  # diagonal: its two straight parts and itself, no forced ones
         directions[0, 0], directions[0, 1] = dx, 0
         directions[1, 0], directions[1, 1] = 0, dy
         directions[2, 0], directions[2, 1] = dx, dy
-        return directions[:3]
+        return 3
     directions[0, 0], directions[0, 1] = dx, dy
     n = 1
     for side in (1, -1):
         # the side cell and the diagonal forward past it, when the corner behind is blocked
-        if dx != 0:
-            forced = (_is_free(free, width, height, x, y + side)
-                      and not _is_free(free, width, height, x - dx, y + side))
-            if forced:
-                directions[n, 0], directions[n, 1] = 0, side
-                directions[n + 1, 0], directions[n + 1, 1] = dx, side
-                n += 2
-        else:
-            forced = (_is_free(free, width, height, x + side, y)
-                      and not _is_free(free, width, height, x + side, y - dy))
-            if forced:
-                directions[n, 0], directions[n, 1] = side, 0
-                directions[n + 1, 0], directions[n + 1, 1] = side, dy
-                n += 2
-    return directions[:n]
+        if _forced_side(free, width, height, x, y, dx, dy, side):
+            directions[n, 0], directions[n, 1] = (0, side) if dx != 0 else (side, 0)
+            directions[n + 1, 0], directions[n + 1, 1] = (dx, side) if dx != 0 else (side, dy)
+            n += 2
+    return n
 
 
 @njit(cache=True, nogil=True)
@@ -258,6 +243,7 @@ def _search(free, table, width, height, goal, g_cost, parent, state, heap, size,
     ``state`` per cell: 0 unseen (``g_cost`` and ``parent`` undefined), _OPEN, _CLOSED; the
     start's parent is -1. Returns (state, heap, size, expansions)."""
     gx, gy = goal % width, goal // width
+    directions = np.empty((8, 2), dtype=np.int64)  # scratch of _successor_directions
     while size > 0:
         index = heap_pop(heap, size)
         size -= 1
@@ -273,8 +259,9 @@ def _search(free, table, width, height, goal, g_cost, parent, state, heap, size,
         came_from = parent[index]
         px, py = (-1, -1) if came_from < 0 else (came_from % width, came_from // width)
         g = g_cost[index]
-        for direction in _successor_directions(free, width, height, ix, iy, px, py):
-            dx, dy = direction[0], direction[1]
+        for k in range(_successor_directions(free, width, height, ix, iy, px, py,
+                                             directions)):
+            dx, dy = directions[k, 0], directions[k, 1]
             if dx != 0 and dy != 0:
                 found = _jump_diagonal(free, table, width, height, ix, iy, dx, dy, goal, work,
                                        deadline)
