@@ -15,13 +15,11 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba.core.errors import NumbaWarning
 
 from wmr_planner import aco, aco_thesis, astar
 from wmr_planner.abstraction import cluster_graph
@@ -185,17 +183,15 @@ def warm_up() -> None:
     lethal = np.zeros((12, 12), dtype=bool)
     lethal[4:8, 5] = True
     grid = PlanningGrid.from_lethal(lethal)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore', NumbaWarning)  # the clock read holds the GIL
-        for planner in PLANNERS:
-            plan_path(grid, (0.5, 0.5), (11.5, 6.5), planner=planner,
-                      budget=Budget(time_limit=60.0))
-        plan_path(grid, (0.5, 0.5), (11.5, 6.5), planner='aco',
-                  params=aco.AcoParams(max_grid_cells=0, cluster_size=4),
+    for planner in PLANNERS:
+        plan_path(grid, (0.5, 0.5), (11.5, 6.5), planner=planner,
                   budget=Budget(time_limit=60.0))
-        # the thesis map with its robot: the smoothing's tightening around obstacle corners
-        # (not reached on the tiny grid), which took the first request 8 s to compile
-        thesis = PlanningGrid(thesis_scenario().occupancy, THESIS_ROBOT_RADIUS)
-        for planner in PLANNERS:
-            plan_path(thesis, THESIS_START, THESIS_GOAL, planner=planner,
-                      budget=Budget(time_limit=60.0))
+    plan_path(grid, (0.5, 0.5), (11.5, 6.5), planner='aco',
+              params=aco.AcoParams(max_grid_cells=0, cluster_size=4),
+              budget=Budget(time_limit=60.0))
+    # the thesis map with its robot: the smoothing's tightening around obstacle corners
+    # (not reached on the tiny grid), which took the first request 8 s to compile
+    thesis = PlanningGrid(thesis_scenario().occupancy, THESIS_ROBOT_RADIUS)
+    for planner in PLANNERS:
+        plan_path(thesis, THESIS_START, THESIS_GOAL, planner=planner,
+                  budget=Budget(time_limit=60.0))

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numba import njit, objmode
+from numba.core.errors import NumbaWarning
 
 from wmr_planner.errors import PlannerTimedOut
 
@@ -21,6 +23,12 @@ CLOCK_EVERY = 1 << 18
 # [s] longest a compiled kernel runs before it returns to Python, which then polls the stop
 # callable (and lets signal handlers run): long work is done in slices of at most this.
 SLICE = 0.02
+
+# The clock read below is an objmode block, which takes the GIL for the read (about a
+# microsecond every CLOCK_EVERY units); numba compiles it in every process, inside whichever
+# kernel first calls it, and warns that a nogil kernel holds the GIL there. That is the design.
+warnings.filterwarnings('ignore', message="Code running in object mode won't allow parallel",
+                        category=NumbaWarning)
 
 _REASONS = {'time_limit': 'ran out of time', 'stopped': 'was stopped'}
 
@@ -119,8 +127,8 @@ def spend(work: np.ndarray, units: int, deadline: float) -> bool:
     ``budget.deadline``; the clock (``time.perf_counter``) is read only every
     :data:`CLOCK_EVERY` units (start the counter at CLOCK_EVERY to read it at the first
     call), and never without a time limit. numba compiles the clock read (an objmode block,
-    which holds the GIL while it runs) at its first run in a process, about 30 ms, and warns
-    that it holds the GIL; the planner node does that once at start-up.
+    which holds the GIL while it runs) at its first run in a process, about 30 ms; the planner
+    node does that once at start-up (:func:`wmr_planner.planning.warm_up`).
     """
     work[0] += units
     if work[0] < CLOCK_EVERY or deadline == np.inf:
