@@ -105,7 +105,6 @@ def test_budget_before_any_tour_is_a_timeout() -> None:
         aco.plan(thesis_grid(3, 1), START, GOAL, budget=Budget(should_stop=lambda: True))
 
 
-@pytest.mark.filterwarnings('ignore:Code running in object mode')  # see spend()
 def test_time_limit_is_watched_inside_an_iteration() -> None:
     """Blind ants (alpha = beta = 0) on an empty 300 x 300 map walk tours of ~40000 cells in
     ~15 ms; the local search of one such tour runs ~7 s (it is quadratic in the tour), an

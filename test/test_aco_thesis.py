@@ -117,7 +117,6 @@ def test_budget() -> None:
         aco_thesis.plan(grid, (0, 0), (19, 19), budget=Budget(time_limit=0.0))
 
 
-@pytest.mark.filterwarnings('ignore:Code running in object mode')  # see spend()
 def test_time_limit_is_watched_between_ants() -> None:
     """1000 ants of 100000 steps towards a walled-off goal: one iteration runs ~7 s. With a
     0.2 s limit the kernel's clock reads between ants drop the first iteration unfinished."""

@@ -61,10 +61,10 @@ def route(points, t: float) -> Path:
     return msg
 
 
-def scan(t: float, ahead: float | None) -> LaserScan:
+def scan(t: float, ahead: float | None, frame_id: str = 'base_link') -> LaserScan:
     """A 360-beam scan: a wall of returns ``ahead`` [m] in front (beams 170-190), else none."""
     msg = LaserScan()
-    msg.header.frame_id = 'base_link'
+    msg.header.frame_id = frame_id
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(round(t * NS), NS)
     msg.angle_min, msg.angle_increment = -math.pi, 2 * math.pi / BEAMS
     msg.angle_max = msg.angle_min + (BEAMS - 1) * msg.angle_increment
@@ -156,3 +156,46 @@ def test_a_scan_is_seen_from_where_the_robot_is_now(controller) -> None:
     controller.odom_callback(odom(0.0, 0.0, 0.0, 0.05))
     controller.waypoints_callback(route([(0.0, 0.0), (10.0, 0.0)], 0.05))
     assert step(controller, 0.06)[2].monitor_reason == 'stop zone'
+
+
+def test_scans_are_taken_in_the_configured_base_frame_only(ros_domain: int) -> None:
+    """A namespaced robot's base frame (``r1/base_link``): its scans stop the robot, a scan in
+    another frame is ignored (the commands stay the law's), and the commands and the state
+    carry that frame."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = ControllerNode(context=context, parameter_overrides=[
+        Parameter('law', value='f3mpi'), Parameter('base_frame_id', value='r1/base_link')])
+    node.command_publisher, node.state_publisher = CapturedPublisher(), CapturedPublisher()
+    try:
+        node.odom_callback(odom(0.0, 0.0, 0.0, 0.0))
+        node.waypoints_callback(route([(0.0, 0.0), (10.0, 0.0)], 0.0))
+        free_left, free_right, _ = step(node, 0.01)
+        node.scan_callback(scan(0.02, 0.5, frame_id='base_link'))  # not this robot's frame
+        left, right, state = step(node, 0.02)
+        assert (state.monitor_action, state.monitor_reason) == (ControllerState.MONITOR_NONE,
+                                                                'off')
+        assert (left, right) == pytest.approx((free_left, free_right))
+        node.scan_callback(scan(0.03, 0.5, frame_id='r1/base_link'))
+        left, right, state = step(node, 0.03)
+        assert (state.monitor_action, state.monitor_reason) == (ControllerState.MONITOR_STOP,
+                                                                'stop zone')
+        assert left + right == pytest.approx(0.0, abs=1e-12)
+        assert {m.header.frame_id for m in node.command_publisher.messages} == {'r1/base_link'}
+        assert {m.header.frame_id for m in node.state_publisher.messages} == {'r1/base_link'}
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_bad_base_frame_id_is_refused_at_start_up(ros_domain: int) -> None:
+    from wmr_common.errors import StartupError
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    try:
+        with pytest.raises(StartupError, match='base_frame_id must be a frame id'):
+            ControllerNode(context=context,
+                           parameter_overrides=[Parameter('base_frame_id', value='base link')])
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -36,6 +36,13 @@ def test_a_lidar_that_covers_more_than_a_turn_is_refused() -> None:
     assert 'range_min < range_max' in WORLD_PARAMETERS.check(values)
 
 
+def test_a_scan_frame_that_is_no_frame_id_is_refused() -> None:
+    assert WORLD_PARAMETERS.check({**WORLD_PARAMETERS.defaults(),
+                                   'scan_frame': 'r1/base_link'}) is None
+    assert 'scan_frame must be a frame id' in WORLD_PARAMETERS.check(
+        {**WORLD_PARAMETERS.defaults(), 'scan_frame': 'base link'})
+
+
 @pytest.fixture
 def context(ros_domain: int):
     context = rclpy.Context()

@@ -17,6 +17,7 @@ parameter), in plain Python.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,6 +27,7 @@ __all__ = [
     'ParameterSpec',
     'ParameterTable',
     'format_number',
+    'frame_id_error',
     'markdown_table',
 ]
 
@@ -242,6 +244,15 @@ COLUMNS = {
     'read-only': lambda spec, nodes: 'yes' if spec.read_only else '',
     'meaning': lambda spec, nodes: spec.description,
 }
+
+
+def frame_id_error(name: str, value: str) -> str | None:
+    """Why parameter ``name`` = ``value`` is not a tf frame id (None if it is one): a letter or
+    _, then letters, digits, _ or / (``r1/base_link`` for a namespaced robot)."""
+    if re.fullmatch(r'[A-Za-z_][\w/]*', value):
+        return None
+    return (f'{name} must be a frame id (a letter or _, then letters, digits, _ or /), got '
+            f'{value!r}')
 
 
 def markdown_table(tables: Iterable[ParameterTable],

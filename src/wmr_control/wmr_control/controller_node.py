@@ -204,9 +204,11 @@ class ControllerNode(Node):
         self._set_plan(plan, message.header.stamp)
 
     def scan_callback(self, message: LaserScan) -> None:
-        if message.header.frame_id not in ('', 'base_link'):
+        base_frame = self.parameters['base_frame_id']
+        if message.header.frame_id not in ('', base_frame):
             self.get_logger().warning(f'ignoring a scan in frame {message.header.frame_id!r}: '
-                                      'the collision monitor takes base_link scans',
+                                      f'the collision monitor takes scans in {base_frame!r} '
+                                      '(base_frame_id)',
                                       throttle_duration_sec=5.0)
             return
         stamp = stamp_ns(message.header.stamp)
@@ -294,11 +296,11 @@ class ControllerNode(Node):
         else:
             command = WheelSpeeds(left=left, right=right)
         command.header.stamp = stamp
-        command.header.frame_id = 'base_link'
+        command.header.frame_id = self.parameters['base_frame_id']
         self.command_publisher.publish(command)
         state = ControllerState()
         state.header.stamp = stamp
-        state.header.frame_id = 'base_link'
+        state.header.frame_id = self.parameters['base_frame_id']
         state.law = self.follower.law_name
         state.distance_error = float(step.distance_error)
         state.heading_error = float(step.heading_error)

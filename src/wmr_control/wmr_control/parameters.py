@@ -14,7 +14,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from wmr_common.parameters import ParameterSpec, ParameterTable
+from wmr_common.parameters import ParameterSpec, ParameterTable, frame_id_error
 from wmr_control.collision_monitor import CollisionMonitorParams
 from wmr_control.laws import LAW_NAMES
 from wmr_control.pid import PidGains
@@ -69,6 +69,9 @@ def collision_monitor_params(values: Mapping[str, Any]) -> CollisionMonitorParam
 
 
 def _check(values: Mapping[str, Any]) -> None:
+    error = frame_id_error('base_frame_id', values['base_frame_id'])
+    if error:
+        raise ValueError(error)
     follower_config(values)
     pid_gains(values)
     collision_monitor_params(values)
@@ -123,6 +126,9 @@ CONTROLLER_PARAMETERS = ParameterTable('controller', (
                   'motors; cmd_vel: geometry_msgs/TwistStamped for a diff-drive base (v = (V_R '
                   '+ V_L) / 2, omega = (V_R - V_L) / wheel_separation)', choices=COMMAND_OUTPUTS,
                   read_only=True),
+    ParameterSpec('base_frame_id', 'base_link', "the robot's base frame: frame_id of the wheel "
+                  'commands and the state, and the only frame scans are taken in (the '
+                  "robot's base_frame_id and the world's scan_frame)", read_only=True),
     ParameterSpec('wheel_separation', THESIS_ROBOT.wheel_separation, 'distance between the '
                   "wheels, L of eq. 3.3: turns the law's wheel speeds into cmd_vel's angular.z",
                   'm', 1e-3, 100.0, read_only=True),

@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from wmr_common.geometry import MAX_COORDINATE
-from wmr_common.parameters import ParameterSpec, ParameterTable
+from wmr_common.parameters import ParameterSpec, ParameterTable, frame_id_error
 from wmr_sim.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from wmr_sim.cmd_vel import ChannelLimits
 from wmr_sim.params import CLOCK_PERIOD, MOTOR_MODELS, PHYSICS_STEP, THESIS_ROBOT, RobotParams
@@ -85,17 +85,13 @@ def _check_motor(values: Mapping[str, Any]) -> None:
                          f"physics_step ({values['physics_step']} s)")
 
 
-def _is_frame_id(name: str) -> bool:
-    return bool(re.fullmatch(r'[A-Za-z_][\w/]*', name))
-
-
 def _check_robot(values: Mapping[str, Any]) -> None:
     _robot_params(values)
     for name in ('odom_frame_id', 'base_frame_id'):
-        if not _is_frame_id(values[name]):
-            raise ValueError(f'{name} must be a frame id (a letter or _, then letters, digits, '
-                             f'_ or /), got {values[name]!r}')
-    if values['map_frame_id'] and not _is_frame_id(values['map_frame_id']):
+        error = frame_id_error(name, values[name])
+        if error:
+            raise ValueError(error)
+    if values['map_frame_id'] and frame_id_error('map_frame_id', values['map_frame_id']):
         raise ValueError(f"map_frame_id must be a frame id or empty, got "
                          f"{values['map_frame_id']!r}")
     frames = [values['odom_frame_id'], values['base_frame_id']] + (
@@ -228,6 +224,9 @@ def _check_world(values: Mapping[str, Any]) -> None:
     from wmr_sim.lidar import LidarParams  # numba: only when a world is configured
 
     lidar_params(values, LidarParams)
+    error = frame_id_error('scan_frame', values['scan_frame'])
+    if error:
+        raise ValueError(error)
 
 
 def lidar_params(values: Mapping[str, Any], kind: type | None = None):
@@ -256,8 +255,8 @@ WORLD_PARAMETERS = ParameterTable('world', (
                   '"" = none', read_only=True),
     ParameterSpec('robot_radius', 0.3, "the robot's disc for contact detection (the thesis "
                   'robot: 0.5 m wheel separation)', 'm', 1e-3, 10.0, read_only=True),
-    ParameterSpec('scan_frame', 'base_link', 'frame_id of scan (the scanner sits at the centre '
-                  'of base_link)', read_only=True),
+    ParameterSpec('scan_frame', 'base_link', "frame_id of scan: the robot's base frame (the "
+                  "scanner sits at its centre; the controller's base_frame_id)", read_only=True),
     ParameterSpec('lidar.beams', 360, 'beams per scan', '', 1, 100000, read_only=True),
     ParameterSpec('lidar.angle_min', -math.pi, "beam 0's angle in base_link (beam 180 of the "
                   'defaults looks ahead)', 'rad', -2.0 * math.pi, 2.0 * math.pi,
