@@ -79,7 +79,7 @@ def test_near_optimal_on_a_small_office_floor() -> None:
 def test_same_seed_same_plan() -> None:
     grid, start, goal = random_case(np.random.default_rng(3), size=96)
     params = AcoParams(max_grid_cells=0, cluster_size=8, ants=2, local_search=False,
-                       stall_iterations=3)
+                       graph_stall_iterations=3)
     first = aco.plan(grid, start, goal, params=params, seed=5)
     again = aco.plan(grid, start, goal, params=params, seed=5)
     np.testing.assert_array_equal(first.cells, again.cells)
@@ -88,6 +88,24 @@ def test_same_seed_same_plan() -> None:
     others = {aco.plan(grid, start, goal, params=params, seed=s).best_lengths
               for s in range(6, 14)}
     assert len(others | {first.best_lengths}) > 1
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize('stall', [2, 5])
+def test_the_graph_colony_stops_after_graph_stall_iterations_without_a_shorter_tour(
+        stall: int) -> None:
+    """Its own stall count, not the grid colony's stall_iterations (kept at 50 here)."""
+    grid, start, goal = random_case(np.random.default_rng(6), size=96)
+    params = AcoParams(max_grid_cells=0, cluster_size=8, stall_iterations=50,
+                       graph_stall_iterations=stall)
+    result = aco.plan(grid, start, goal, params=params, seed=2)
+    history = result.best_lengths
+    assert result.stop_reason == 'converged'
+    assert len(history) == result.iterations > stall
+    assert len(set(history[-stall - 1:])) == 1  # the last `stall` iterations found nothing
+    assert len(history) == stall + 1 or history[-stall - 2] > history[-1]
+    with pytest.raises(ValueError, match='graph_stall_iterations must be >= 1'):
+        AcoParams(graph_stall_iterations=0)
 
 
 @pytest.mark.unit
@@ -121,7 +139,7 @@ def test_unreachable_budget_and_stop() -> None:
         return len(calls) > 2
 
     result = aco.plan(grid, start, goal, params=AcoParams(max_grid_cells=0, cluster_size=8,
-                                                          stall_iterations=100),
+                                                          graph_stall_iterations=100),
                       budget=Budget(should_stop=stop_after_two), seed=1)
     # the callable is also polled while the endpoints join the graph: one or two iterations
     assert result.stop_reason == 'stopped' and 1 <= result.iterations <= 2

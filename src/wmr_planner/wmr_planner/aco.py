@@ -88,6 +88,9 @@ class AcoParams:
         graph_heuristic: the ants' distance to the goal on the cluster graph: 'coarse' (over
             the graph of cluster regions, see :mod:`wmr_planner.aco_graph`), or obstacle-blind
             'octile' / 'euclidean'.
+        graph_stall_iterations: on the cluster graph, stop after this many iterations without
+            a shorter tour: there every ant's tour gets the corridor search, so the colony
+            settles in fewer iterations than on the grid.
     """
 
     ants: int = 12
@@ -102,6 +105,7 @@ class AcoParams:
     max_grid_cells: int = 65_536
     cluster_size: int = 32
     graph_heuristic: str = 'coarse'
+    graph_stall_iterations: int = 8
 
     def __post_init__(self) -> None:
         checks = [
@@ -113,6 +117,8 @@ class AcoParams:
             (self.tau_ratio >= 1.0, f'tau_ratio must be >= 1, got {self.tau_ratio}'),
             (self.stall_iterations >= 1,
              f'stall_iterations must be >= 1, got {self.stall_iterations}'),
+            (self.graph_stall_iterations >= 1,
+             f'graph_stall_iterations must be >= 1, got {self.graph_stall_iterations}'),
             (self.heuristic in HEURISTICS,
              f"heuristic must be one of {', '.join(HEURISTICS)}, got '{self.heuristic}'"),
             (self.max_grid_cells >= 0, f'max_grid_cells must be >= 0, got {self.max_grid_cells}'),

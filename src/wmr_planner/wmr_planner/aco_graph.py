@@ -17,12 +17,23 @@ them) instead of the grid's cells, with the request's start and goal joined to i
    arcs (Dorigo's S-ACO).
 2. **No revisits, dead ends**: as on the grid, a walk is a randomised depth-first search that
    steps back out of dead ends and reaches the goal whenever it is reachable.
-3. **Local search**: the tour is shortened by dynamic programming over its nodes, replacing any
-   stretch by a direct arc between two of its nodes where the graph has one.
+3. **Local search, by every ant** (as in MAX-MIN with 2-opt or 3-opt on the TSP, Stuetzle
+   and Hoos 2000): the tour is shortened by dynamic programming over its nodes (any stretch
+   replaced by a direct arc between two of its nodes where the graph has one), then replaced
+   by the shortest path through its corridor, the clusters it visits and their neighbours
+   (:func:`_corridor_search`). The corridor is the tour's own neighbourhood, about 3 % of the
+   16M floor's clusters for a 200 m trip (6 % at most), so which way round a block of rooms
+   the plan goes is still the ants' choice: a way no ant walks near is never searched. On
+   that way the ant's tour is judged at its best, not by its wiggles: with only the colony's
+   best tour searched (each iteration), the ants that had found a better way were outranked
+   by the best tour's straightened neighbours, and the colony ended at the graph's optimum on
+   29 of 40 far pairs of the floor (0.084 % above it on average); with every tour searched on
+   35 (0.032 %), in about twice the time per iteration but fewer iterations
+   (``graph_stall_iterations``, 8, against the grid colony's 15).
 
 After the ants, the arcs evaporate (eq. 3.32), the best-so-far tour deposits ``1 / L`` on its
 arcs (eq. 3.33), and values are clamped to the MMAS bounds; the colony stops as the grid one
-does (stall, max_iterations, budget). The best tour is then refined to the grid: each arc
+does (stall after ``graph_stall_iterations``, max_iterations, budget). The best tour is then refined to the grid: each arc
 becomes its exact path inside its cluster, and the cell path gets the grid colony's local
 search (octile segments by dynamic programming), which straightens the detours the graph's
 few crossing points per border force. The kernels use the seeded xorshift64* generator of
@@ -237,12 +248,16 @@ def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, s
                goal_cost, direct_cost, h, tau, alpha, beta, detour_scale, ants, local_search, rng,
                stamp, first_ant_id, tour_node, tour_arc, best_node, best_arc, weights, options,
                position, position_stamp, best, prev, via, out_node, out_arc, work, deadline,
-               ant, best_length, best_n, slice_end):
+               ant, best_length, best_n, slice_end, node_cluster, columns, rows, arc_tail,
+               corridor, distance, via_arc, state, heap):
     """The ants of one iteration from ``ant`` on, the iteration's best so far being
-    (``best_length`` [cells], ``best_n`` nodes in ``best_node``/``best_arc``). Returns
-    (best length or inf, its node count, the next ant, status): _ITERATED when every ant ran,
-    _SLICED when the slice ended first (call again from the next ant), _OUT_OF_TIME when the
-    clock passed ``deadline`` (the ants after the current one did not run)."""
+    (``best_length`` [cells], ``best_n`` nodes in ``best_node``/``best_arc``). With
+    ``local_search`` each ant's tour is shortened along its own nodes, then through its
+    corridor (:func:`_corridor_search`, marked with twice the ant's id) before it is ranked.
+    Returns (best length or inf, its node count, the next ant, status, the heap): _ITERATED
+    when every ant ran, _SLICED when the slice ended first (call again from the next ant),
+    _OUT_OF_TIME when the clock passed ``deadline`` (the ants after the current one did not
+    run)."""
     nodes = arc_first.size - 1
     arcs, starts = arc_to.size, start_to.size
     while ant < ants:
@@ -252,13 +267,17 @@ def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, s
                   options, work, deadline)
         ant += 1
         if n < 0:
-            return best_length, best_n, ant, _OUT_OF_TIME
+            return best_length, best_n, ant, _OUT_OF_TIME, heap
         if n > 0:
             if local_search:
                 n = _shorten_tour(tour_node, tour_arc, n, arc_first, arc_to, arc_cost,
                                   arc_reverse, start_arc_of, start_cost, goal_cost, direct_cost,
                                   position, position_stamp, ant_id, best, prev, via, out_node,
                                   out_arc)
+                n, heap = _corridor_search(tour_node, tour_arc, n, node_cluster, columns, rows,
+                                           arc_first, arc_to, arc_cost, arc_tail, start_to,
+                                           start_cost, goal_cost, direct_cost, corridor,
+                                           2 * ant_id, distance, via_arc, state, heap)
                 work[0] += 4 * n
             length = _tour_cost(tour_arc, n, arcs, starts, nodes, arc_cost, start_cost,
                                 goal_cost, direct_cost)
@@ -268,8 +287,8 @@ def _iteration(arc_first, arc_to, arc_cost, arc_reverse, start_to, start_cost, s
                     best_node[k], best_arc[k] = tour_node[k], tour_arc[k]
         # an ant's walk on a large graph takes up to milliseconds: the clock is read after each
         if ant < ants and past(min(deadline, slice_end)):
-            return best_length, best_n, ant, _OUT_OF_TIME if past(deadline) else _SLICED
-    return best_length, best_n, ant, _ITERATED
+            return best_length, best_n, ant, (_OUT_OF_TIME if past(deadline) else _SLICED), heap
+    return best_length, best_n, ant, _ITERATED, heap
 
 
 @njit(cache=True, nogil=True)
@@ -451,7 +470,7 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
     heap = np.empty(HEAP_ENTRY * 1024)
     work = np.full(1, CLOCK_EVERY, dtype=np.int64)
     best_tour = best_tour_arcs = np.empty(0, dtype=np.int64)
-    progress = ColonyProgress(octile_distance(start, goal), params.stall_iterations,
+    progress = ColonyProgress(octile_distance(start, goal), params.graph_stall_iterations,
                               grid.resolution)
     # once it has a tour the colony stops early enough for what follows it outside its clock
     # reads (refining the tour to the grid, its local search, the pheromone summary): by
@@ -468,26 +487,18 @@ def colony_plan(grid: PlanningGrid, graph: ClusterGraph, start: tuple[int, int],
             break
         length, n, ant, status, stop = np.inf, 0, 0, _SLICED, None
         while status == _SLICED and not stop:
-            length, n, ant, status = _iteration(
+            length, n, ant, status, heap = _iteration(
                 graph.arc_first, graph.arc_to, graph.arc_cost, graph.arc_reverse,
                 endpoints.start_to, endpoints.start_cost, start_arc_of, endpoints.goal_cost,
                 endpoints.direct_cost, h, tau, params.alpha, params.beta,
                 DETOUR_UNIT * graph.cluster_size, params.ants, params.local_search, rng, stamp,
                 iteration * params.ants + 1, tour_node, tour_arc, best_node, best_arc, weights,
                 options, position, position_stamp, best, prev, via, out_node, out_arc, work,
-                colony_deadline, ant, length, n, budget.slice_end())
+                colony_deadline, ant, length, n, budget.slice_end(), graph.node_cluster,
+                graph.columns, graph.rows, graph.arc_tail, corridor, distance, via_arc, state,
+                heap)
             stop = budget.exhausted()  # the stop callable, between slices
         out_of_time = status != _ITERATED
-        if n > 0 and params.local_search:
-            n, heap = _corridor_search(best_node, best_arc, n, graph.node_cluster,
-                                       graph.columns, graph.rows, graph.arc_first,
-                                       graph.arc_to, graph.arc_cost, graph.arc_tail,
-                                       endpoints.start_to, endpoints.start_cost,
-                                       endpoints.goal_cost, endpoints.direct_cost, corridor,
-                                       iteration + 1, distance, via_arc, state, heap)
-            length = _tour_cost(best_arc, n, arcs, starts, nodes, graph.arc_cost,
-                                endpoints.start_cost, endpoints.goal_cost,
-                                endpoints.direct_cost)
         if n == 0 and not progress.has_tour:
             if out_of_time:
                 progress.record(np.inf)

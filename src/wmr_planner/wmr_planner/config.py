@@ -94,6 +94,9 @@ PLANNER_PARAMETERS = ParameterTable('planner', (
                   'graph', 'cells', 2, 1024),
     ParameterSpec('aco.graph_heuristic', _ACO.graph_heuristic, "the ants' distance to the "
                   'goal on the cluster graph', choices=GRAPH_HEURISTICS),
+    ParameterSpec('aco.graph_stall_iterations', _ACO.graph_stall_iterations, 'on the cluster '
+                  'graph: stop after this many iterations without improvement', '', 1,
+                  100_000),
     ParameterSpec('aco.warm_start', False, 'a request to a goal planned before on this map '
                   "starts from that colony's pheromone (plans then depend on earlier requests)"),
     ParameterSpec('aco_thesis.ants', _THESIS.ants, 'ants per iteration (eq. 3.32 m)', '', 1,
