@@ -33,11 +33,11 @@ them) instead of the grid's cells, with the request's start and goal joined to i
 
 After the ants, the arcs evaporate (eq. 3.32), the best-so-far tour deposits ``1 / L`` on its
 arcs (eq. 3.33), and values are clamped to the MMAS bounds; the colony stops as the grid one
-does (stall after ``graph_stall_iterations``, max_iterations, budget). The best tour is then refined to the grid: each arc
-becomes its exact path inside its cluster, and the cell path gets the grid colony's local
-search (octile segments by dynamic programming), which straightens the detours the graph's
-few crossing points per border force. The kernels use the seeded xorshift64* generator of
-:mod:`wmr_planner.colony`, so a seed gives the same plan.
+does (stall after ``graph_stall_iterations``, max_iterations, budget). The best tour is then
+refined to the grid: each arc becomes its exact path inside its cluster, and the cell path gets
+the grid colony's local search (octile segments by dynamic programming), which straightens the
+detours the graph's few crossing points per border force. The kernels use the seeded
+xorshift64* generator of :mod:`wmr_planner.colony`, so a seed gives the same plan.
 
 Per request this allocates the graph's size (pheromone per arc, a heuristic and a stamp per
 node) and the path's, never an array over the map's cells.
