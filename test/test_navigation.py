@@ -137,6 +137,28 @@ def test_the_goal_succeeds_on_its_own_plan_near_the_goal() -> None:
     assert outcome(goal, (3.05, 9.92))
 
 
+def test_the_distance_to_the_goal_is_judged_on_odometry_as_recent_as_the_state() -> None:
+    """The state that says the plan's end is reached can arrive before the odometry of its
+    control step (another topic): the navigator waits for that odometry, and only for
+    controller_timeout, rather than judge the robot by where it was a few steps before."""
+    goal = progress()
+    goal.state(StateView(OURS, 2, 3, True, stamp_ns=8 * S), wall=101.0)
+
+    def judged(position, position_ns: int, wall: float) -> bool:
+        return goal.outcome(position, 10 * S, wall, goal_tolerance=0.15, time_limit=0.0,
+                            controller_timeout=5.0, position_ns=position_ns)
+
+    assert not judged((3.0, 9.4), 8 * S - S // 10, wall=101.1)  # 0.6 m short, 0.1 s older
+    assert judged((3.0, 9.95), 8 * S, wall=101.2)  # the step's own odometry: reached
+    with pytest.raises(NavigationError, match='0.60 m from the goal'):
+        judged((3.0, 9.4), 8 * S, wall=101.2)  # as recent and still short: not reached
+    with pytest.raises(NavigationError, match='0.60 m from the goal'):
+        judged((3.0, 9.4), 7 * S, wall=106.5)  # no newer odometry for controller_timeout
+    # a later "reached" state does not move the stamp waited for
+    goal.state(StateView(OURS, 2, 3, True, stamp_ns=9 * S), wall=101.3)
+    assert judged((3.0, 9.95), 8 * S, wall=101.4)
+
+
 def test_replans_the_controller_takes_are_counted() -> None:
     goal = progress()
     goal.state(StateView(OURS, 1, 3, False), wall=100.5)

@@ -189,6 +189,7 @@ class StateView:
     waypoint_index: int
     waypoint_count: int
     goal_reached: bool
+    stamp_ns: int = 0  # the state's own stamp: the control step, whose odometry it used
 
 
 @dataclass(frozen=True)
@@ -223,6 +224,8 @@ class GoalProgress:
     taken: set[int] = field(default_factory=set)  # plan stamps the controller has followed
     index: int = 0  # the controller's active waypoint on the followed plan
     reached: bool = False
+    reached_ns: int = 0  # stamp of the first state that said reached
+    reached_wall: float | None = None
     cleared: bool = False  # the controller follows an empty plan someone else sent
     last_state_wall: float | None = None
 
@@ -246,7 +249,10 @@ class GoalProgress:
         self.followed = view.plan_stamp_ns
         self.taken.add(view.plan_stamp_ns)
         self.index = view.waypoint_index
-        self.reached = view.goal_reached and view.waypoint_count > 0
+        reached = view.goal_reached and view.waypoint_count > 0
+        if reached and not self.reached:
+            self.reached_ns, self.reached_wall = view.stamp_ns, wall
+        self.reached = reached
         self.cleared = view.waypoint_count == 0
 
     def feedback(self, position: Sequence[float] | None, speed: float, now_ns: int) -> Feedback:
@@ -260,8 +266,14 @@ class GoalProgress:
                         time_remaining(remaining, speed), self.number_of_replans)
 
     def outcome(self, position: Sequence[float] | None, now_ns: int, wall: float, *,
-                goal_tolerance: float, time_limit: float, controller_timeout: float) -> bool:
+                goal_tolerance: float, time_limit: float, controller_timeout: float,
+                position_ns: int | None = None) -> bool:
         """True once the goal is reached; raises when it cannot be any more.
+
+        ``position_ns`` is the stamp of ``position`` (the odometry's; None: not known). The
+        distance to the goal is judged once the position is at least as recent as the state
+        that said the plan's end was reached (the two come on different topics, and the state
+        can arrive first), or ``controller_timeout`` after that state if no such odometry came.
 
         Raises:
             NavigationTimeout: more than ``time_limit`` [s] of sim time since acceptance
@@ -275,6 +287,9 @@ class GoalProgress:
             raise ControllerFailed('the controller was given an empty plan on waypoints (not '
                                    'by the navigator) and stopped')
         if self.reached:
+            waiting = position_ns is not None and position_ns < self.reached_ns
+            if waiting and wall - self.reached_wall <= controller_timeout:
+                return False  # the odometry of the step that reached the end is on its way
             distance = math.dist(position[:2], self.goal) if position is not None else math.inf
             if distance <= goal_tolerance:
                 return True

@@ -165,7 +165,8 @@ class NavigatorNode(Node):
 
     def state_callback(self, message: ControllerState) -> None:
         view = StateView(stamp_ns(message.plan_stamp), int(message.waypoint_index),
-                         int(message.waypoint_count), bool(message.goal_reached))
+                         int(message.waypoint_count), bool(message.goal_reached),
+                         stamp_ns(message.header.stamp))
         with self.lock:
             if self.active is not None and self.active.progress is not None:
                 self.active.progress.state(view, time.monotonic())
@@ -365,7 +366,7 @@ class NavigatorNode(Node):
                 done = run.progress.outcome(
                     pose, now_ns, time.monotonic(), goal_tolerance=values['goal_tolerance'],
                     time_limit=values['time_limit'],
-                    controller_timeout=values['controller_timeout'])
+                    controller_timeout=values['controller_timeout'], position_ns=pose_ns)
                 feedback = run.progress.feedback(pose, speed, now_ns)
             handle.publish_feedback(self._feedback_message(feedback, pose, pose_ns))
             if done:
