@@ -44,13 +44,14 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import Executor, MultiThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from wmr_common.executors import MultiThreadedExecutor
 from wmr_common.geometry import position_problem, quaternion_z_w, yaw_of
 from wmr_common.ros_node import Stopping, run_node, spin_until_stopped
 from wmr_common.ros_parameters import ParameterBinder

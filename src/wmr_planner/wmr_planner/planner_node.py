@@ -38,10 +38,11 @@ from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import Executor, MultiThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from wmr_common.executors import MultiThreadedExecutor
 from wmr_common.ros_node import SPIN_PERIOD, Stopping, run_node
 from wmr_common.ros_parameters import ParameterBinder
 from wmr_msgs.srv import PlanPath
