@@ -295,3 +295,59 @@ def test_without_odometry_or_planner_the_goal_ends_with_the_reason(graph, ros_pr
     assert (status, result.error_code) == (ABORTED, Result.PLANNER_UNAVAILABLE)
     assert '/plan_path did not answer' in result.error_msg
     assert graph.processes[0].alive()
+
+
+def test_a_plan_answered_after_the_resend_is_taken(graph, ros_probe, ros_domain) -> None:
+    """A planner that uses more than the navigator's 5 s resend wait (its own budget is 5 s
+    and it overruns a little) is not abandoned: its answer to the first request is taken.
+    The stand-in planner answers the first request after 7 s with a plan to (3, 4) and holds
+    the resent one until the test ends; the plan reaching /waypoints is the truth."""
+    from wmr_msgs.srv import PlanPath
+
+    from support.ros import RosProbe
+
+    release = threading.Event()
+    requests: list[float] = []
+
+    def plan(request, response):
+        requests.append(time.monotonic())
+        if len(requests) > 1:
+            release.wait(30.0)  # a resent request: never answered within the test
+            return response
+        time.sleep(7.0)
+        for x, y in ((0.0, 0.0), (3.0, 4.0)):
+            pose = PoseStamped()
+            pose.header.frame_id = 'map'
+            pose.pose.position.x, pose.pose.position.y = x, y
+            pose.pose.orientation.w = 1.0
+            response.path.poses.append(pose)
+        response.path.header.frame_id = 'map'
+        response.length = 5.0
+        return response
+
+    planner = RosProbe(ros_domain, name='planner')
+    try:
+        planner.node.create_service(PlanPath, '/plan_path', plan)
+        watch = Watch(ros_probe)
+        graph.start('wmr_control', 'navigator', name='navigator',
+                    parameters={'planner_timeout': 12.0, 'controller_timeout': 1.0})
+        assert watch.client.wait_for_server(timeout_sec=TIMEOUT)
+        odom = Odometry()
+        odom.header.frame_id = 'odom'
+        odom.pose.pose.orientation.w = 1.0
+        publisher = ros_probe.node.create_publisher(Odometry, '/odom', 10)
+        ros_probe.wait_for(lambda: publisher.get_subscription_count() >= 1, TIMEOUT,
+                           'odom matched')
+        publisher.publish(odom)
+        status, result = Goal(ros_probe, watch.client, 3.0, 4.0).result()
+        # no controller runs: the goal ends on it, after the plan was taken and sent
+        assert (status, result.error_code) == (ABORTED, Result.CONTROLLER_FAILED), \
+            result.error_msg
+        assert len(requests) == 2 and requests[1] - requests[0] >= 4.5  # it was resent
+        ros_probe.wait_for(lambda: watch.waypoints, TIMEOUT, 'the plan on /waypoints')
+        sent = watch.waypoints[0]  # then the empty plan that stops the controller at the abort
+        assert [(p.pose.position.x, p.pose.position.y) for p in sent.poses] == \
+            [(0.0, 0.0), (3.0, 4.0)]
+    finally:
+        release.set()
+        planner.close()

@@ -81,7 +81,8 @@ WAYPOINTS_IN = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 RECENT = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
 MAP_FRAME = 'map'
-RESEND = 5.0  # [s] wall: a service request unanswered this long is sent again (idempotent)
+RESEND = 5.0  # [s] wall: a service request unanswered this long is sent again (idempotent),
+#               then after twice as long, and so on; earlier requests stay pending
 POLL = 0.01  # [s] wall between checks while waiting for a service answer
 PLAN_ERRORS = {getattr(PlanPath.Response, name): name for name in dir(PlanPath.Response)
                if name.isupper() and isinstance(getattr(PlanPath.Response, name), int)}
@@ -259,27 +260,41 @@ class NavigatorNode(Node):
             time.sleep(POLL)
 
     def _call(self, run: GoalRun, client, request, timeout: float, what: str):
-        """A service answer, re-sending an unanswered request every RESEND s; None after
-        ``timeout`` [s]."""
+        """A service answer; None after ``timeout`` [s].
+
+        A request unanswered for RESEND s is sent again (a response sent before the server's
+        writer matched this client is lost), the wait doubling each time, and every request
+        sent stays pending: the first answer to any of them is taken. An answer that is only
+        late (a planner using its whole max_planning_time answers just after 5 s) is never
+        thrown away by the resend it provoked.
+        """
         deadline = time.monotonic() + timeout
         while not client.wait_for_service(timeout_sec=0.1):
             self._interrupted(run)
             if time.monotonic() > deadline:
                 return None
-        while True:
-            future = client.call_async(request)
-            resend = time.monotonic() + RESEND
-            while not future.done():
-                if self.stopping.is_set() or time.monotonic() > min(deadline, resend):
+        pending = []
+        wait = RESEND
+        try:
+            while True:
+                pending.append(client.call_async(request))
+                resend = time.monotonic() + wait
+                while not any(future.done() for future in pending):
+                    if self.stopping.is_set() or time.monotonic() > min(deadline, resend):
+                        break
+                    time.sleep(POLL)
+                else:
+                    return next(future for future in pending if future.done()).result()
+                self._interrupted(run)
+                if time.monotonic() > deadline:
+                    return None
+                self.get_logger().info(f'{what}: no answer in {wait:g} s, sending again '
+                                       '(the earlier request stays pending)')
+                wait *= 2
+        finally:
+            for future in pending:
+                if not future.done():
                     client.remove_pending_request(future)
-                    break
-                time.sleep(POLL)
-            else:
-                return future.result()
-            self._interrupted(run)
-            if time.monotonic() > deadline:
-                return None
-            self.get_logger().info(f'{what}: no answer in {RESEND:g} s, sending again')
 
     def _plan(self, run: GoalRun, start: tuple[float, float, float],
               goal_xy: tuple[float, float], goal: NavigateToPose.Goal) -> Path:
