@@ -36,8 +36,8 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
-from nav_msgs.msg import Odometry, Path
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from nav_msgs.msg import Path
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -197,7 +197,6 @@ class PlannerNode(Node):
         self.request_maps: LruCache[bytes, PreparedMap] = LruCache(
             self.config.request_map_cache)
         self.slots = threading.BoundedSemaphore(self.config.max_concurrent_plans)
-        self.odometry: tuple[float, float] | None = None
         self.map_publisher = self.create_publisher(OccupancyGridMsg, 'map', LATCHED)
         self.plan_publisher = self.create_publisher(Path, 'plan', LATCHED)
         self.waypoints_publisher = self.create_publisher(Path, 'waypoints', LATCHED)
@@ -205,9 +204,6 @@ class PlannerNode(Node):
                                                          LATCHED)
         warm_up()  # load the numba kernels now, not in the first request
         self.load_map(self.config)
-        self.odom_subscription = self.create_subscription(
-            Odometry, 'odom', self.odom_callback, 10,
-            callback_group=MutuallyExclusiveCallbackGroup())
         self.replanning = Replanning(self, self.config.replan, path_message, occupancy_message)
         self.plan_service = self.create_service(
             PlanPath, 'plan_path', self.plan_path_callback, qos_profile=SERVICE_QOS,
@@ -309,10 +305,6 @@ class PlannerNode(Node):
                 f'robot_radius {config.robot_radius} m')
 
     # --- callbacks ------------------------------------------------------------------------
-
-    def odom_callback(self, message: Odometry) -> None:
-        position = message.pose.pose.position
-        self.odometry = (position.x, position.y)
 
     def plan_path_callback(self, request: PlanPath.Request,
                            response: PlanPath.Response) -> PlanPath.Response:
@@ -425,7 +417,7 @@ class PlannerNode(Node):
     def request_start(self, request: PlanPath.Request) -> tuple[float, float]:
         if request.use_start:
             return pose_position(request.start, 'start', StartOutsideMap)
-        odometry = self.odometry
+        odometry = self.replanning.position()
         if odometry is None:
             raise PlannerError('use_start is false but no odometry has arrived on /odom yet; '
                                'send the start with use_start true or wait for the robot')

@@ -86,6 +86,7 @@ class Replanning:
         self.replanner: Replanner | None = None
         self.grid_key: Any = None
         self.poses: OrderedDict[int, tuple[float, float, float]] = OrderedDict()
+        self.latest: tuple[float, float, float] | None = None
         self.goal_orientation = None
         self.sent: set[int] = set()  # stamps of the routes this node sent (not news to it)
         self.trail = None
@@ -97,6 +98,8 @@ class Replanning:
                                                      LATCHED)
         self.events_publisher = node.create_publisher(ReplanEvent, 'planner/replans',
                                                       QoSProfile(depth=100))
+        # the node's one odometry subscription (the start of plans without use_start, too): every
+        # message wakes the executor, which costs a Python wait-set rebuild
         node.create_subscription(Odometry, 'odom', self.odom_callback, QoSProfile(depth=50),
                                  callback_group=MutuallyExclusiveCallbackGroup())
         node.create_subscription(LaserScan, 'scan', self.scan_callback, QoSProfile(depth=5),
@@ -123,9 +126,15 @@ class Replanning:
         if not all(math.isfinite(v) for v in values):
             return
         with self.lock:
+            self.latest = values
             self.poses[stamp_ns(message.header.stamp)] = values
             while len(self.poses) > ODOM_KEPT:
                 self.poses.popitem(last=False)
+
+    def position(self) -> tuple[float, float] | None:
+        """(x, y) [m] of the latest finite odometry (by arrival); None before any."""
+        with self.lock:
+            return None if self.latest is None else self.latest[:2]
 
     def pose_at(self, stamp: int) -> tuple[float, float, float] | None:
         """The odometry pose at ``stamp`` [ns]; None when there is none.
