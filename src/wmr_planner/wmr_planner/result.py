@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit, objmode
-from numba.core.errors import NumbaWarning
+from numba import njit, types
+from numba.core.types import ExternalFunction
 
 from wmr_planner.errors import PlannerTimedOut
 
@@ -24,11 +23,16 @@ CLOCK_EVERY = 1 << 18
 # callable (and lets signal handlers run): long work is done in slices of at most this.
 SLICE = 0.02
 
-# The clock read below is an objmode block, which takes the GIL for the read (about a
-# microsecond every CLOCK_EVERY units); numba compiles it in every process, inside whichever
-# kernel first calls it, and warns that a nogil kernel holds the GIL there. That is the design.
-warnings.filterwarnings('ignore', message="Code running in object mode won't allow parallel",
-                        category=NumbaWarning)
+# The kernels read the clock themselves, without the GIL: an objmode read (time.perf_counter)
+# takes the GIL, so every ~1 ms of work a kernel would wait behind any Python thread holding it
+# (up to the interpreter's 5 ms switch interval; a node's executor threads run callbacks all
+# the time). perf_counter is clock_gettime(CLOCK_MONOTONIC) on Linux, so the kernels call that
+# (libc, resolved by name, which numba's cache keeps) and compare with perf_counter deadlines.
+if time.get_clock_info('perf_counter').implementation != 'clock_gettime(CLOCK_MONOTONIC)':
+    raise ImportError('wmr_planner needs time.perf_counter to be clock_gettime(CLOCK_MONOTONIC) '
+                      f"(Linux); here it is {time.get_clock_info('perf_counter').implementation}")
+_clock_gettime = ExternalFunction('clock_gettime', types.intc(types.intc, types.voidptr))
+_CLOCK_MONOTONIC = time.CLOCK_MONOTONIC
 
 _REASONS = {'time_limit': 'ran out of time', 'stopped': 'was stopped'}
 
@@ -112,11 +116,17 @@ class Budget:
 
 
 @njit(cache=True, nogil=True)
+def _monotonic_clock() -> float:
+    """[s] clock_gettime(CLOCK_MONOTONIC), the clock of time.perf_counter, without the GIL."""
+    spec = np.zeros(2, dtype=np.int64)  # struct timespec: seconds, nanoseconds
+    _clock_gettime(_CLOCK_MONOTONIC, spec.ctypes)
+    return spec[0] + spec[1] * 1e-9
+
+
+@njit(cache=True, nogil=True)
 def past(deadline: float) -> bool:
     """Whether the clock (``time.perf_counter``) is past ``deadline`` [s]: a clock read now."""
-    with objmode(now='float64'):
-        now = time.perf_counter()
-    return now > deadline
+    return _monotonic_clock() > deadline
 
 
 @njit(cache=True, nogil=True)
@@ -126,9 +136,8 @@ def spend(work: np.ndarray, units: int, deadline: float) -> bool:
     A compiled kernel cannot poll a :class:`Budget`, so it calls this between work units with
     ``budget.deadline``; the clock (``time.perf_counter``) is read only every
     :data:`CLOCK_EVERY` units (start the counter at CLOCK_EVERY to read it at the first
-    call), and never without a time limit. numba compiles the clock read (an objmode block,
-    which holds the GIL while it runs) at its first run in a process, about 30 ms; the planner
-    node does that once at start-up (:func:`wmr_planner.planning.warm_up`).
+    call), and never without a time limit; the read does not take the GIL (see
+    :func:`past`).
     """
     work[0] += units
     if work[0] < CLOCK_EVERY or deadline == np.inf:
