@@ -51,8 +51,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from wmr_common.executors import MultiThreadedExecutor
 from wmr_common.geometry import position_problem, quaternion_z_w, yaw_of
+from wmr_common.ros_executors import MultiThreadedExecutor
 from wmr_common.ros_node import Stopping, run_node, spin_until_stopped
 from wmr_common.ros_parameters import ParameterBinder
 from wmr_common.stamps import stamp_ns, to_time

@@ -42,7 +42,7 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from wmr_common.executors import MultiThreadedExecutor
+from wmr_common.ros_executors import MultiThreadedExecutor
 from wmr_common.ros_node import SPIN_PERIOD, Stopping, run_node
 from wmr_common.ros_parameters import ParameterBinder
 from wmr_msgs.srv import PlanPath

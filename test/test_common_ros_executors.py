@@ -1,4 +1,4 @@
-"""wmr_common.executors.MultiThreadedExecutor: each callback goes to the thread pool once.
+"""wmr_common.ros_executors.MultiThreadedExecutor: each callback goes to the thread pool once.
 
 Truth: the pool's own submissions, counted per task. Both pool threads are held by two
 callbacks while a 10 ms timer keeps firing; its task waits in the pool's queue, where rclpy
@@ -16,7 +16,7 @@ import pytest
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 
-from wmr_common.executors import MultiThreadedExecutor
+from wmr_common.ros_executors import MultiThreadedExecutor
 
 pytestmark = pytest.mark.unit
 
