@@ -5,7 +5,7 @@ pool that has not yet started, and returns at once instead of waiting while such
 exists (ros2/rclpy#1452, fixed upstream in #1547, after Jazzy's 7.1.5). The spin thread then
 loops holding the GIL, re-queueing the same task, and the pool's threads barely get to start
 it: a planner node fed 100-400 Hz odometry sat at a whole core doing nothing else, and its
-colonies ran 4-20x slower. :class:`MultiThreadedExecutor` hands each task to the pool once;
+colonies ran 5-20x slower. :class:`MultiThreadedExecutor` hands each task to the pool once;
 seeing it again before it has started, the spin thread sleeps briefly (releasing the GIL) so a
 pool thread can take it.
 """
