@@ -179,3 +179,63 @@ def test_a_robot_too_close_to_a_wall_plans_from_the_nearest_free_cell() -> None:
     # the nearest free centre: row 2 (centres 0.75 m from the wall's top), the same column
     assert start == pytest.approx((5.25, 1.25))
     assert replanner.free_start(grid, (5.1, 0.8), reach=0.2) is None
+
+
+def test_a_route_out_of_the_margin_round_the_robot_is_not_blocked_by_it() -> None:
+    """A replan from within the layer's margin plans on the grid with only the robot radius
+    near the robot; the route check reads that grid there, so the route it made is not
+    blocked at once (which replanned on every scan that moved a mark: 207 replans in 120 s
+    on the door scenario), while a route into the marks still is."""
+    from wmr_planner.planning import plan_path
+
+    replanner = Replanner(room(), robot_radius=0.4, layer=LAYER, period=0.0,
+                          inflation_radius=1.0)
+    scan(replanner, (2.0, 5.0, 0.0), (8.0, 5.0, 0.6))
+    robot = (6.3, 5.25)  # 0.7 m from the marks: inside the 1 m margin
+    cell = replanner.planning_grid().world_to_cell(*robot)
+    assert replanner.newly_blocked[cell[1], cell[0]]
+    replanner.changed_since_plan = True
+    replanner.set_route(np.array([robot, (2.0, 5.25)]), now=0.0)
+    assert replanner.route_block(robot) is None
+    assert replanner.decide(0.1, robot) is None
+    # seen from farther back, the margin holds again: the same route is blocked where it
+    # runs within 1 m of the marks
+    block = replanner.route_block((4.0, 5.25))
+    assert block is None  # the rest of the route from (4, 5.25) leads away from them
+    replanner.set_route(np.array([(2.0, 5.25), robot]))
+    block = replanner.route_block((2.0, 5.25))
+    # the marks begin at x = 7 m; the margin blocks cells whose centre is within 1 m of
+    # them, give or take half a cell's diagonal: the route enters one 4 m on, a cell early
+    first = 7.0 - 1.0 - 0.5 * math.sqrt(2) * RESOLUTION - RESOLUTION
+    assert block is not None and first - 2.0 <= block.distance <= 7.0 - 1.0 + 0.5 - 2.0
+    # into the marks from the robot: blocked by the robot radius alone, within a cell
+    replanner.set_route(np.array([robot, (12.0, 5.25)]))
+    block = replanner.route_block(robot)
+    assert block is not None and block.distance < RESOLUTION
+    # a plan from the robot on the grid a replan uses is never blocked where it starts
+    for goal in [(2.0, 8.0), (2.0, 2.0), (12.0, 8.5), (18.0, 2.0)]:
+        plan = plan_path(replanner.planning_grid(robot), robot, goal, planner='astar')
+        replanner.set_route(plan.points)
+        assert replanner.route_block(robot) is None, goal
+
+
+def test_the_check_near_the_robot_is_the_replan_grid_on_a_window() -> None:
+    """blocked_near equals planning_grid(position) (minus the static map's grid) within its
+    reach, and the margin's grid beyond: random maps, marks, radii and resolutions."""
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        resolution = float(rng.choice([0.05, 0.25, 0.5, 1.0]))
+        data = np.where(rng.random((30, 36)) < 0.03, 100, 0).astype(np.int8)
+        origin = (float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
+        robot_radius = float(rng.uniform(0.0, 0.5))
+        margin = robot_radius + float(rng.uniform(0.0, 1.0))
+        replanner = Replanner(OccupancyGrid(data, resolution, origin), robot_radius,
+                              inflation_radius=margin)
+        marks = (rng.random(data.shape) < 0.05) & ~replanner._static_grid.lethal
+        replanner.layer._overlay[:] = marks
+        replanner._grid = None
+        position = (origin[0] + rng.uniform(0, 36 * resolution),
+                    origin[1] + rng.uniform(0, 30 * resolution))
+        near = replanner.blocked_near(position)
+        whole = replanner.planning_grid(position).blocked & ~replanner._static_grid.blocked
+        assert (near == whole).all(), (resolution, robot_radius, margin)

@@ -27,7 +27,10 @@ The planner node's replanning core (issue 12; no rclpy). A :class:`Replanner` ho
 The route check walks the rest of the route from the robot's nearest point on it, sampling
 each segment every quarter cell, and reports the distance along it to the first sample in a
 newly blocked cell (open cells, as the planner's cell-centre paths see them). Only cells the
-layer blocks are checked: a route planned on the static map already keeps clear of it.
+layer blocks are checked: a route planned on the static map already keeps clear of it. Round
+the robot the check reads the grid a replan from there would plan on (only the robot radius
+near it): a route that leads the robot out of the layer's inflation is not blocked by the
+very cells it was planned to leave (else every scan that moves a mark replans it again).
 """
 
 from __future__ import annotations
@@ -38,10 +41,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wmr_planner.grid import OCCUPIED, OccupancyGrid, PlanningGrid, inflate
-from wmr_planner.obstacle_layer import LayerUpdate, ObstacleLayer, ObstacleLayerParams
+from wmr_planner.obstacle_layer import CellBounds, LayerUpdate, ObstacleLayer, ObstacleLayerParams
 
 __all__ = ['BLOCKED', 'DEFAULT_LAYER', 'PERIOD', 'ReplanConfig', 'Replanner', 'RouteBlock',
-           'nearest_on_route']
+           'layer_occupancy', 'nearest_on_route']
 
 BLOCKED = 'blocked'
 PERIOD = 'period'
@@ -70,6 +73,25 @@ class RouteBlock:
     distance: float  # [m] along the route from the robot's nearest point on it
     point: tuple[float, float]  # [m] that sample
     cell: tuple[int, int]  # (ix, iy)
+
+
+def layer_occupancy(static: OccupancyGrid, overlay: np.ndarray, robot_radius: float,
+                    inflation_radius: float,
+                    position: tuple[float, float] | None = None) -> OccupancyGrid:
+    """The static map with the layer's cells (``overlay``, the same shape) set to OCCUPIED,
+    and around them the cells that inflating them by ``inflation_radius - robot_radius``
+    reaches (a planning grid inflates all by ``robot_radius`` on top), except within
+    ``inflation_radius`` of ``position``."""
+    resolution = static.resolution
+    ring = inflate(np.ascontiguousarray(overlay), (inflation_radius - robot_radius) / resolution)
+    if position is not None:
+        height, width = overlay.shape
+        xs = static.origin[0] + (np.arange(width) + 0.5) * resolution
+        ys = static.origin[1] + (np.arange(height) + 0.5) * resolution
+        near = np.hypot(xs[None, :] - position[0], ys[:, None] - position[1]) < inflation_radius
+        ring &= ~near | overlay
+    data = np.where(ring, np.int8(OCCUPIED), static.data).astype(np.int8)
+    return OccupancyGrid(data, resolution, static.origin)
 
 
 def nearest_on_route(route: np.ndarray, position: tuple[float, float]) -> tuple[int, np.ndarray]:
@@ -166,23 +188,10 @@ class Replanner:
 
     # ------------------------------------------------------------------ grids
     def occupancy(self, position: tuple[float, float] | None = None) -> OccupancyGrid:
-        """The static map with the layer's cells set to OCCUPIED, and around them the cells
-        that inflating them by ``inflation_radius - robot_radius`` reaches (the planning grid
-        inflates all by ``robot_radius`` on top), except within ``inflation_radius`` of
-        ``position``."""
-        overlay = self.layer.overlay
-        resolution = self.static.resolution
-        ring = inflate(np.ascontiguousarray(overlay),
-                       (self.inflation_radius - self.robot_radius) / resolution)
-        if position is not None:
-            height, width = overlay.shape
-            xs = self.static.origin[0] + (np.arange(width) + 0.5) * resolution
-            ys = self.static.origin[1] + (np.arange(height) + 0.5) * resolution
-            near = np.hypot(xs[None, :] - position[0], ys[:, None] - position[1]) \
-                < self.inflation_radius
-            ring &= ~near | overlay
-        data = np.where(ring, np.int8(OCCUPIED), self.static.data).astype(np.int8)
-        return OccupancyGrid(data, resolution, self.static.origin)
+        """The static map with the layer's cells, inflated for planning, except near
+        ``position`` (:func:`layer_occupancy`)."""
+        return layer_occupancy(self.static, self.layer.overlay, self.robot_radius,
+                               self.inflation_radius, position)
 
     def planning_grid(self, position: tuple[float, float] | None = None) -> PlanningGrid:
         """The grid to plan on now: static and layer (see :meth:`occupancy`), inflated by
@@ -227,15 +236,44 @@ class Replanner:
                     best, best_distance = centre, distance
         return best
 
+    def blocked_near(self, position: tuple[float, float]) -> np.ndarray:
+        """``newly_blocked``, but within reach of ``position`` the cells that
+        ``planning_grid(position)`` blocks beyond the static map's grid; the difference is
+        computed on a window round the robot (O(window), not O(map))."""
+        blocked = self.newly_blocked
+        resolution = self.static.resolution
+        # the exemption reaches inflation_radius, and the robot radius grows its edge
+        reach = self.inflation_radius + self.robot_radius + 2.0 * resolution
+        # ...and the cells there depend on the marks up to the ring's width beyond
+        margin = int(math.ceil((reach + self.inflation_radius) / resolution)) + 2
+        height, width = blocked.shape
+        ix, iy = (min(max(c, 0), n - 1) for c, n in
+                  zip(self.static.world_to_cell(*position), (width, height)))
+        rows, cols = CellBounds(ix, iy, ix, iy).grown(margin, width, height).slices
+        ox = self.static.origin[0] + cols.start * resolution
+        oy = self.static.origin[1] + rows.start * resolution
+        part = OccupancyGrid(np.ascontiguousarray(self.static.data[rows, cols]), resolution,
+                             (ox, oy))
+        grid = PlanningGrid(layer_occupancy(part, self.layer.overlay[rows, cols],
+                                            self.robot_radius, self.inflation_radius, position),
+                            self.robot_radius, self.occupied_threshold, self.allow_unknown)
+        xs = ox + (np.arange(cols.stop - cols.start) + 0.5) * resolution
+        ys = oy + (np.arange(rows.stop - rows.start) + 0.5) * resolution
+        inside = np.hypot(xs[None, :] - position[0], ys[:, None] - position[1]) < reach
+        blocked = blocked.copy()
+        blocked[rows, cols] = np.where(
+            inside, grid.blocked & ~self._static_grid.blocked[rows, cols], blocked[rows, cols])
+        return blocked
+
     # ------------------------------------------------------------------ decisions
     def route_block(self, position: tuple[float, float]) -> RouteBlock | None:
         """Where the rest of the route (from the robot's nearest point on it) first enters a
-        cell the layer blocks, or None."""
+        cell the layer blocks, or None (near the robot: :meth:`blocked_near`)."""
         if self.route is None:
             return None
-        blocked = self.newly_blocked
-        if not blocked.any():
+        if not self.newly_blocked.any():
             return None
+        blocked = self.blocked_near(position)
         k, here = nearest_on_route(self.route, position)
         points = np.vstack([here, self.route[k + 1:]])
         resolution = self.static.resolution
