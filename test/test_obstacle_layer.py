@@ -253,3 +253,42 @@ def test_core_imports_without_rclpy():
     code = "import sys; sys.modules['rclpy'] = None\nimport wmr_planner.obstacle_layer\n"
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize('resolution', [1.0, 0.5])
+def test_a_wall_seen_along_its_length_is_not_erased_from_its_far_end(resolution):
+    """A robot drives along a wall of discs (the door scenario's, on the thesis map's 1 m
+    cells and on 0.5 m cells) scanning as it goes: beams that graze the wall cross the free
+    part of cells that hold discs. Nothing moves, so the wall must keep blocking: every
+    column of cells that ever held an echo within the marking range keeps a mark, but for a
+    lone 0.5 m column (narrower than the 0.6 m robot) between marked ones on 0.5 m cells,
+    where a beam through the notch between two discs clears the cell of a flank it barely
+    sees. Clearing to 8 m against marking to 6 m (Nav2's semantics) erased whole stretches
+    left behind beyond 6 m, and a replan drove to the gap."""
+    cells = int(round(24 / resolution)), int(round(10 / resolution))
+    static = np.zeros((cells[1], cells[0]), dtype=bool)
+    static[0, :] = static[-1, :] = static[:, 0] = static[:, -1] = True
+    origin = (0.0, 0.0)
+    params = ObstacleLayerParams(obstacle_max_range=6.0, raytrace_max_range=8.0,
+                                 footprint_clearing=False)
+    layer = ObstacleLayer(static, resolution, origin, params)
+    lidar = Lidar(static, resolution, origin, SCANNER)
+    discs = np.array([[x, 5.5, 0.6] for x in np.arange(1.5, 23.0, 1.0)])
+    echoed = set()
+    for x in np.arange(2.0, 20.0, 0.1):
+        pose = (float(x), 3.0, 0.0)  # 1.9 m below the wall's face
+        ranges = lidar.scan(pose, discs)
+        layer.update(pose, ranges, SCANNER.angle_min, SCANNER.angle_increment,
+                     SCANNER.range_min, SCANNER.range_max)
+        xs, ys = end_points(pose, np.where(np.isfinite(ranges), ranges, 0.0))
+        on_disc = np.zeros(len(ranges), dtype=bool)
+        for cx, cy, radius in discs:
+            on_disc |= np.abs(np.hypot(xs - cx, ys - cy) - radius) < 1e-9
+        seen = on_disc & np.isfinite(ranges) & (ranges <= 6.0)
+        echoed |= {math.floor(a / resolution) for a in xs[seen]}
+    assert len(echoed) >= 18 / resolution
+    lost = echoed - {ix for ix, _ in overlay_cells(layer.overlay)}
+    assert not any(ix + 1 in lost for ix in lost), sorted(lost)
+    assert not lost or resolution < 0.6, sorted(lost)
+    assert layer.clearing_reach == pytest.approx(6.0 - math.sqrt(2) * resolution)

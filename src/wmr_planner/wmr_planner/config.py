@@ -133,8 +133,9 @@ PLANNER_PARAMETERS = ParameterTable('planner', (
     ParameterSpec('obstacle_layer.obstacle_min_range', DEFAULT_LAYER.obstacle_min_range,
                   'scan returns from this range on mark', 'm', 0.0, 1000.0),
     ParameterSpec('obstacle_layer.raytrace_max_range', DEFAULT_LAYER.raytrace_max_range,
-                  'beams clear the cells they pass up to this range (Nav2: 3.0)', 'm', 0.0,
-                  1000.0),
+                  'beams clear the cells they pass up to this range (Nav2: 3.0), but never '
+                  "beyond obstacle_max_range less a cell's diagonal: a scan clears only what "
+                  'it could mark again', 'm', 0.0, 1000.0),
     ParameterSpec('obstacle_layer.raytrace_min_range', DEFAULT_LAYER.raytrace_min_range,
                   'beams clear from this range on', 'm', 0.0, 1000.0),
     ParameterSpec('obstacle_layer.inf_is_valid', DEFAULT_LAYER.inf_is_valid, '+inf returns '

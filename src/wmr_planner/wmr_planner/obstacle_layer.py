@@ -4,8 +4,9 @@ The semantics of Nav2's ``nav2_costmap_2d::ObstacleLayer`` for one LaserScan sou
 the size of the static map:
 
 * **clearing** (first, for every beam): the cells a beam passes through are cleared, from
-  ``raytrace_min_range`` up to its return, or up to ``raytrace_max_range`` for a longer beam
-  or a ``+inf`` return (no echo: the beam's whole reach is free; Nav2's ``inf_is_valid``);
+  ``raytrace_min_range`` up to its return, or up to ``raytrace_max_range`` (but see below)
+  for a longer beam or a ``+inf`` return (no echo: the beam's whole reach is free; Nav2's
+  ``inf_is_valid``);
   the cell holding the beam's end is not cleared (it is what the beam hit);
 * **marking** (then, so this scan's marks survive its own clearing): the cell of every finite
   return between ``obstacle_min_range`` and ``obstacle_max_range`` is marked lethal;
@@ -25,6 +26,14 @@ know about (its static layer is combined afterwards):
   static map's echo and marks nothing. Nav2 marks the cell of every return, so range noise
   (0.01 m) puts about half the echoes off a wall face into the free cell in front of it: on
   the thesis's 1 m cells that grows every wall seen by a metre.
+
+And one about memory: a beam clears no cell beyond ``obstacle_max_range`` less a cell's
+diagonal (:attr:`ObstacleLayer.clearing_reach`), so a scan clears only cells whose every point
+it could mark again. A beam that grazes a row of obstacles crosses the free part of the cells
+in front of the one it hits; within the marking range the same scan's other echoes mark those
+cells again, beyond it nothing does, and Nav2's ``raytrace_max_range`` > ``obstacle_max_range``
+erases such a wall from its far end as the robot drives along it (on the thesis map a wall
+of discs lost a cell per scan and opened gaps a replan then drove to).
 
 Each update reports the bounding box of the overlay cells it changed, so a planner can
 re-inflate only that window (grown by its inflation radius). Cells are walked with
@@ -207,6 +216,14 @@ class ObstacleLayer:
                                dtype=np.int64)
 
     @property
+    def clearing_reach(self) -> float:
+        """[m] how far a beam clears: ``raytrace_max_range``, but no cell that a return
+        beyond ``obstacle_max_range`` could lie in (that range less a cell's diagonal)."""
+        params = self.params
+        return max(min(params.raytrace_max_range,
+                       params.obstacle_max_range - math.sqrt(2.0) * self.resolution), 0.0)
+
+    @property
     def overlay(self) -> np.ndarray:
         """(height, width) bool, read-only view: the cells marked by scans (never static)."""
         view = self._overlay.view()
@@ -245,7 +262,7 @@ class ObstacleLayer:
             self.static, self._overlay, self.origin[0], self.origin[1], self.resolution, x, y,
             theta, ranges, angles, float(range_min), float(range_max),
             params.obstacle_min_range, params.obstacle_max_range, params.raytrace_min_range,
-            params.raytrace_max_range, params.inf_is_valid, params.static_tolerance,
+            self.clearing_reach, params.inf_is_valid, params.static_tolerance,
             params.robot_radius if params.footprint_clearing else 0.0, self._cells)
         changed = None
         if ix0 <= ix1:

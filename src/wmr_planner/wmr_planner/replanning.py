@@ -50,8 +50,9 @@ BLOCKED = 'blocked'
 PERIOD = 'period'
 SAMPLES_PER_CELL = 4
 # Nav2's 2.5 m marking range is 0.42 s of driving at the thesis robot's 6 m/s: the planner
-# marks to 6 m (1 s) and clears to 8 m; the LiDAR bench shows the cost barely changes.
-DEFAULT_LAYER = ObstacleLayerParams(obstacle_max_range=6.0, raytrace_max_range=8.0)
+# marks to 6 m (1 s) and clears no farther (a scan clears only what it could mark again:
+# ObstacleLayer.clearing_reach); the LiDAR bench shows the cost barely changes.
+DEFAULT_LAYER = ObstacleLayerParams(obstacle_max_range=6.0, raytrace_max_range=6.0)
 
 
 @dataclass(frozen=True)
