@@ -1,6 +1,7 @@
 # wmr workspace: `make run` and `make test` do all set-up on a fresh machine.
 #
-#   make build   create .venv, install the pinned wheels, colcon build (only what changed)
+#   make build   create .venv, install the pinned wheels, colcon build (only what changed),
+#                compile the numba kernels into numba's cache (scripts/compile_kernels.py)
 #   make run     build, then run the default mission (scripts/mission.py; RUN_ARGS=... passes options)
 #   make test    build, then run every test under test/ (what CI runs)
 #   make test-fast  build, then run the unit tier only: every test that starts no process
@@ -40,7 +41,7 @@ $(DEPS_STAMP): requirements.txt requirements-test.txt constraints.txt
 # src/tf2_msgs stands in for tf2_msgs, which has no wheel: when the underlay (a ROS install
 # sourced before make) has tf2_msgs, scripts/underlay_skips.sh makes colcon skip the stand-in so
 # the installed package is used (after sourcing one, `make clean` drops an earlier stand-in).
-$(BUILD_STAMP): $(DEPS_STAMP) $(SRC_FILES) scripts/venv_local_setup.sh
+$(BUILD_STAMP): $(DEPS_STAMP) $(SRC_FILES) scripts/venv_local_setup.sh scripts/compile_kernels.py
 	@echo "== colcon build"
 	@for sh in sh bash zsh; do cp scripts/venv_local_setup.sh $(VENV)/local_setup.$$sh; done
 	flock .build.lock bash -c 'export COLCON_CURRENT_PREFIX=$(VENV) && \
@@ -48,6 +49,8 @@ $(BUILD_STAMP): $(DEPS_STAMP) $(SRC_FILES) scripts/venv_local_setup.sh
 	    colcon build --symlink-install --event-handlers console_direct- \
 	        $$(scripts/underlay_skips.sh tf2_msgs) \
 	        --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF'
+	@echo "== numba kernels"
+	$(WMR_ENV) && python scripts/compile_kernels.py
 	@touch $@
 
 run: $(BUILD_STAMP)

@@ -412,7 +412,9 @@ class MissionMonitor(Node):
                 what = (f'nodes {missing} not visible' if missing else
                         'the clock is not running' if self.sim_time is None else
                         'services or the navigator not ready')
-                raise MissionError(EXIT_GRAPH, f'graph did not come up in {timeout:g} s: {what}')
+                raise MissionError(EXIT_GRAPH, f'graph did not come up in {timeout:g} s: {what}'
+                                   ' (a node compiling numba kernels the cache lacks? make '
+                                   'build, or python scripts/compile_kernels.py, compiles them)')
             self.spin_for(0.1)
 
     def call(self, client, request, timeout: float, what: str, attempt: float = 20.0):
