@@ -239,8 +239,8 @@ class Replanner:
 
     def blocked_near(self, position: tuple[float, float]) -> np.ndarray:
         """``newly_blocked``, but within reach of ``position`` the cells that
-        ``planning_grid(position)`` blocks beyond the static map's grid; the difference is
-        computed on a window round the robot (O(window), not O(map))."""
+        ``planning_grid(position)`` blocks beyond the static map's grid, inflated on a
+        window round the robot only (the map's share is one copy of ``newly_blocked``)."""
         blocked = self.newly_blocked
         resolution = self.static.resolution
         # the exemption reaches inflation_radius, and the robot radius grows its edge
