@@ -11,6 +11,8 @@ Tiers (pytest.ini registers the markers; every test has exactly one):
   graph tests only.
 - ``slow``: starts other processes: scripts, benchmarks, an interpreter, make.
 
+A failed graph or slow test is run once more (pytest-rerunfailures; see ``RERUN_ONCE``).
+
 Helpers shared by test modules live in the ``support`` package (test/support), never in
 another test module.
 """
@@ -55,6 +57,16 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
                             f'{tiers.pop()}, not graph')
     if problems:
         raise pytest.UsageError('test tiers:\n  ' + '\n  '.join(problems))
+    for item in items:
+        if item.get_closest_marker('unit') is None:
+            item.add_marker(RERUN_ONCE)
+
+
+# A test that starts processes runs on the shared machine's schedule: under load one misses a
+# timing mark or a deadline now and then and passes alone (each clean-clone run of this suite
+# failed 0-3 different ones). A failed graph or slow test is run once more; pytest's summary
+# counts the reruns, and one that fails twice fails the run. Unit tests are never rerun.
+RERUN_ONCE = pytest.mark.flaky(reruns=1, reruns_delay=2)
 
 
 class ProcessInUnitTest(AssertionError):

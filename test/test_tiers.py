@@ -94,3 +94,36 @@ def test_an_unknown_marker_is_an_error(tiered) -> None:
     result = tiered.runpytest_inprocess('-p', 'no:cacheprovider')
     assert result.ret != pytest.ExitCode.OK
     result.stdout.fnmatch_lines(["*'unti' not found in `markers` configuration option*"])
+
+
+def test_a_failed_graph_or_slow_test_runs_once_more_and_a_unit_test_never(tiered) -> None:
+    """Each test counts its calls in a file: the slow one fails its first call and passes the
+    rerun; the graph-marked one fails twice and fails the run; the unit one is not rerun."""
+    tiered.makepyfile(test_reruns='''
+        from pathlib import Path
+        import pytest
+
+        def calls(name):
+            path = Path(name)
+            count = int(path.read_text()) + 1 if path.exists() else 1
+            path.write_text(str(count))
+            return count
+
+        @pytest.mark.slow
+        def test_slow_fails_once():
+            assert calls('slow') > 1
+
+        @pytest.mark.graph
+        def test_graph_fails_always():
+            calls('graph')
+            assert False
+
+        @pytest.mark.unit
+        def test_unit_fails_once():
+            assert calls('unit') > 1
+    ''')
+    result = tiered.runpytest_inprocess('-p', 'no:cacheprovider')
+    result.assert_outcomes(passed=1, failed=2)
+    assert result.parseoutcomes()['rerun'] == 2
+    assert [(tiered.path / name).read_text() for name in ('slow', 'graph', 'unit')] == \
+        ['2', '2', '1']
