@@ -14,12 +14,7 @@ import sys
 import numpy as np
 import pytest
 
-from wmr_control.collision_monitor import (
-    Action,
-    CollisionMonitor,
-    CollisionMonitorParams,
-    scan_points,
-)
+from wmr_control.collision_monitor import Action, CollisionMonitor, CollisionMonitorParams
 from wmr_control.wheels import WheelSpeeds
 
 AHEAD = WheelSpeeds(1.0, 1.0)  # V = 1 m/s straight on
@@ -175,15 +170,6 @@ def test_stops_are_counted_once_each_and_turning_in_between_does_not_end_one():
     monitor.scan_received(wall_at(0.4), 0.8)
     assert monitor.filter(AHEAD, 0.8).action is Action.STOP
     assert monitor.stops == 2
-
-
-@pytest.mark.unit
-def test_scan_points_keeps_only_measurements():
-    ranges = [1.0, np.inf, -np.inf, np.nan, 0.05, 11.0, 2.0, 10.0]
-    points = scan_points(ranges, angle_min=0.0, angle_increment=math.pi / 2, range_min=0.12,
-                         range_max=10.0)
-    # beam 0 at 0 rad, beam 6 at 3 pi (= pi), beam 7 at 7 pi / 2 (= -pi / 2)
-    np.testing.assert_allclose(points, [[1.0, 0.0], [-2.0, 0.0], [0.0, -10.0]], atol=1e-12)
 
 
 @pytest.mark.parametrize('kwargs,match', [

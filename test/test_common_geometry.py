@@ -1,4 +1,5 @@
-"""wmr_common.geometry and wmr_common.stamps: yaw, quaternions, the coordinate limit, stamps."""
+"""wmr_common.geometry and wmr_common.stamps: yaw, quaternions, the coordinate limit, scan
+points, stamps."""
 
 from __future__ import annotations
 
@@ -15,8 +16,10 @@ from wmr_common.geometry import (
     checked_grid,
     position_problem,
     quaternion_z_w,
+    scan_points,
     yaw_from_quaternion,
     yaw_of,
+    yaw_quaternion,
 )
 from wmr_common.stamps import NS, seconds, stamp_ns, to_time
 
@@ -29,6 +32,7 @@ def test_yaw_of_a_rotation_about_z(yaw: float) -> None:
     assert (z, w) == pytest.approx((math.sin(yaw / 2), math.cos(yaw / 2)))
     assert yaw_of(Quaternion(z=z, w=w)) == pytest.approx(yaw)
     assert float(yaw_from_quaternion(0.0, 0.0, z, w)) == pytest.approx(yaw)
+    assert yaw_quaternion(yaw) == (0.0, 0.0, z, w)
 
 
 def test_yaw_of_a_tilted_quaternion_is_its_heading() -> None:
@@ -92,3 +96,11 @@ def test_row_major_cells_are_as_wide_as_a_row_and_as_high_as_a_column() -> None:
     grid = Map(flat.reshape(2, 3))
     assert (grid.width, grid.height) == (3, 2)
     assert grid.data[1, 2] == flat[1 * grid.width + 2]
+
+
+def test_scan_points_keeps_only_measurements():
+    ranges = [1.0, np.inf, -np.inf, np.nan, 0.05, 11.0, 2.0, 10.0]
+    points = scan_points(ranges, angle_min=0.0, angle_increment=math.pi / 2, range_min=0.12,
+                         range_max=10.0)
+    # beam 0 at 0 rad, beam 6 at 3 pi (= pi), beam 7 at 7 pi / 2 (= -pi / 2)
+    np.testing.assert_allclose(points, [[1.0, 0.0], [-2.0, 0.0], [0.0, -10.0]], atol=1e-12)

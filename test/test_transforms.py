@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from wmr_common.geometry import yaw_quaternion
 from wmr_sim.report import yaw_from_quaternion
-from wmr_sim.transforms import Transform, identity_transform, pose_transform, yaw_quaternion
+from wmr_sim.transforms import Transform, identity_transform, pose_transform
 
 
 @pytest.mark.unit

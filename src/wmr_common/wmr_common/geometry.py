@@ -6,7 +6,8 @@ distances overflow to infinity, so every input that carries a position (goals, w
 odometry, the robot's initial pose, the mission's start) is checked against it.
 :func:`checked_grid` is the one check of a static map handed to a core that keeps it (the
 world's lidar and contact detector, the planner's obstacle layer); :class:`RowMajorCells` the
-one statement of the cell layout every map type shares.
+one statement of the cell layout every map type shares. :func:`scan_points` turns a
+LaserScan's ranges into points in the scan's frame (the collision monitor's).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ['MAX_COORDINATE', 'RowMajorCells', 'checked_grid', 'position_problem',
-           'quaternion_z_w', 'yaw_from_quaternion', 'yaw_of']
+           'quaternion_z_w', 'scan_points', 'yaw_from_quaternion', 'yaw_of', 'yaw_quaternion']
 
 MAX_COORDINATE = 1e6  # [m] |x|, |y| beyond this are refused: 1000 km is no wheeled-robot map
 
@@ -38,6 +39,12 @@ def quaternion_z_w(yaw: float) -> tuple[float, float]:
     return math.sin(0.5 * yaw), math.cos(0.5 * yaw)
 
 
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w) of a rotation by ``yaw`` [rad] about z (REP-103)."""
+    z, w = quaternion_z_w(yaw)
+    return 0.0, 0.0, z, w
+
+
 def position_problem(*coordinates: float) -> str | None:
     """Why a position [m] cannot be used (not finite, or beyond MAX_COORDINATE), else None."""
     for value in coordinates:
@@ -46,6 +53,17 @@ def position_problem(*coordinates: float) -> str | None:
         if abs(value) > MAX_COORDINATE:
             return f'{value:g} m is beyond the {MAX_COORDINATE:g} m limit'
     return None
+
+
+def scan_points(ranges: np.ndarray, angle_min: float, angle_increment: float,
+                range_min: float, range_max: float) -> np.ndarray:
+    """(n, 2) [m] points in the scan's frame of the returns in [range_min, range_max] (the
+    real measurements of REP-117; inf, -inf and NaN are dropped)."""
+    ranges = np.asarray(ranges, dtype=float).reshape(-1)
+    angles = angle_min + np.arange(len(ranges)) * angle_increment
+    valid = np.isfinite(ranges) & (ranges >= range_min) & (ranges <= range_max)
+    return np.column_stack((ranges[valid] * np.cos(angles[valid]),
+                            ranges[valid] * np.sin(angles[valid])))
 
 
 def checked_grid(cells: Any, resolution: float, origin: tuple[float, float], name: str

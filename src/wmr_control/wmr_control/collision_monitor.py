@@ -3,8 +3,9 @@
 After Nav2's collision_monitor (the polygon STOP and SLOWDOWN models, ``min_points``,
 ``slowdown_ratio``, stopping when the sensor data is stale), on the thesis robot's wheel
 speeds instead of a cmd_vel twist. The controller node keeps one :class:`CollisionMonitor`,
-hands it each LaserScan's points (robot frame, ``base_link``) with :meth:`scan_received` and
-passes every wheel command it computes through :meth:`CollisionMonitor.filter`.
+hands it each LaserScan's points (robot frame, ``base_link``, from
+``wmr_common.geometry.scan_points``) with :meth:`scan_received` and passes every wheel command
+it computes through :meth:`CollisionMonitor.filter`.
 
 Zones are boxes in ``base_link`` on the side the robot is driving to: the sign of the
 commanded forward speed V = (V_L + V_R) / 2 (eq. 3.5). Each starts at the robot's centre and
@@ -44,8 +45,7 @@ import numpy as np
 
 from wmr_control.wheels import WheelSpeeds
 
-__all__ = ['Action', 'CollisionMonitor', 'CollisionMonitorParams', 'MonitorStep',
-           'scan_points']
+__all__ = ['Action', 'CollisionMonitor', 'CollisionMonitorParams', 'MonitorStep']
 
 
 class Action(enum.IntEnum):
@@ -110,17 +110,6 @@ class MonitorStep:
     reason: str
     stop_points: int
     slowdown_points: int
-
-
-def scan_points(ranges: np.ndarray, angle_min: float, angle_increment: float,
-                range_min: float, range_max: float) -> np.ndarray:
-    """(n, 2) [m] points in the scan's frame of the returns in [range_min, range_max] (the
-    real measurements of REP-117; inf, -inf and NaN are dropped)."""
-    ranges = np.asarray(ranges, dtype=float).reshape(-1)
-    angles = angle_min + np.arange(len(ranges)) * angle_increment
-    valid = np.isfinite(ranges) & (ranges >= range_min) & (ranges <= range_max)
-    return np.column_stack((ranges[valid] * np.cos(angles[valid]),
-                            ranges[valid] * np.sin(angles[valid])))
 
 
 class CollisionMonitor:

@@ -47,11 +47,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from sensor_msgs.msg import LaserScan
 
-from wmr_common.geometry import position_problem, yaw_of
+from wmr_common.geometry import position_problem, scan_points, yaw_of
 from wmr_common.ros_node import log_matches, run_node
 from wmr_common.ros_parameters import ParameterBinder
 from wmr_common.stamps import stamp_ns
-from wmr_control.collision_monitor import Action, CollisionMonitor, scan_points
+from wmr_control.collision_monitor import Action, CollisionMonitor
 from wmr_control.laws import make_law
 from wmr_control.parameters import (
     CONTROLLER_PARAMETERS,

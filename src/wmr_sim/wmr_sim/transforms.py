@@ -12,7 +12,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ['Transform', 'identity_transform', 'pose_transform', 'yaw_quaternion']
+from wmr_common.geometry import yaw_quaternion
+
+__all__ = ['Transform', 'identity_transform', 'pose_transform']
 
 Pose = tuple[float, float, float]  # (x [m], y [m], theta [rad]), as wmr_sim.kinematics
 
@@ -25,12 +27,6 @@ class Transform:
     child_frame: str
     translation: tuple[float, float, float]  # [m] x, y, z
     rotation: tuple[float, float, float, float]  # unit quaternion x, y, z, w
-
-
-def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """The unit quaternion (x, y, z, w) of a rotation by ``yaw`` [rad] about z (REP-103)."""
-    half = 0.5 * yaw
-    return 0.0, 0.0, math.sin(half), math.cos(half)
 
 
 def _check_frames(parent_frame: str, child_frame: str) -> None:
