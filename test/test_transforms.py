@@ -1,4 +1,7 @@
-"""wmr_sim.transforms: the odom -> base_link transform of a pose, checked with scipy's rotations."""
+"""wmr_sim.transforms: the odom -> base_link transform of a pose, checked with scipy's rotations.
+
+(``Transform`` is ``wmr_common.tf_buffer``'s, ``yaw_quaternion`` ``wmr_common.geometry``'s.)
+"""
 
 from __future__ import annotations
 
@@ -9,8 +12,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from wmr_common.geometry import yaw_quaternion
+from wmr_common.tf_buffer import Transform
 from wmr_sim.report import yaw_from_quaternion
-from wmr_sim.transforms import Transform, identity_transform, pose_transform
+from wmr_sim.transforms import identity_transform, pose_transform
 
 
 @pytest.mark.unit

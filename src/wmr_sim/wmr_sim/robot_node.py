@@ -50,12 +50,13 @@ from tf2_msgs.msg import TFMessage
 from wmr_common.ros_node import Stopping, log_matches, run_node
 from wmr_common.ros_parameters import ParameterBinder
 from wmr_common.stamps import NS, stamp_ns, to_time
+from wmr_common.tf_buffer import Transform
 from wmr_msgs.msg import WheelSpeeds
 from wmr_sim.cmd_vel import CmdVelDrive, WheelCommand
 from wmr_sim.kinematics import Pose, body_velocity
 from wmr_sim.parameters import ROBOT_PARAMETERS, channel_limits
 from wmr_sim.robot_timing import Pacer, WheelOdometry
-from wmr_sim.transforms import Transform, identity_transform, pose_transform
+from wmr_sim.transforms import identity_transform, pose_transform
 
 JOINTS = {'left_wheel_joint': 'left', 'right_wheel_joint': 'right'}
 _RESEND = 0.25  # [s] wall time after which an unanswered /clock is sent again
@@ -67,7 +68,7 @@ TF_STATIC_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def transform_message(transform: Transform, stamp) -> TransformStamped:
-    """A ``wmr_sim.transforms.Transform`` as geometry_msgs/TransformStamped at ``stamp``."""
+    """A ``wmr_common.tf_buffer.Transform`` as geometry_msgs/TransformStamped at ``stamp``."""
     message = TransformStamped()
     message.header.stamp = stamp
     message.header.frame_id = transform.parent_frame

@@ -1,40 +1,22 @@
 """Poses as tf transforms (REP-105): ``odom -> base_link`` from the robot's planar pose.
 
-A transform is plain data here (frame ids, translation [m], rotation quaternion); the robot node
-copies it into a geometry_msgs/TransformStamped for ``/tf``. REP-105: the transform from
-``odom`` (parent) to ``base_link`` (child) is the robot's pose in ``odom``, so a point p in
-``base_link`` is R p + t in ``odom``. In the simulator ``map`` and ``odom`` coincide: ``map ->
-odom`` is the identity, published once on ``/tf_static``.
+A transform is plain data (``wmr_common.tf_buffer.Transform``: frame ids, translation [m],
+rotation quaternion); the robot node copies it into a geometry_msgs/TransformStamped for
+``/tf``. REP-105: the transform from ``odom`` (parent) to ``base_link`` (child) is the robot's
+pose in ``odom``, so a point p in ``base_link`` is R p + t in ``odom``. In the simulator ``map``
+and ``odom`` coincide: ``map -> odom`` is the identity, published once on ``/tf_static``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from wmr_common.geometry import yaw_quaternion
+from wmr_common.tf_buffer import Transform, check_frames
 
-__all__ = ['Transform', 'identity_transform', 'pose_transform']
+__all__ = ['identity_transform', 'pose_transform']
 
 Pose = tuple[float, float, float]  # (x [m], y [m], theta [rad]), as wmr_sim.kinematics
-
-
-@dataclass(frozen=True)
-class Transform:
-    """``parent -> child``: the child frame's origin and orientation in the parent frame."""
-
-    parent_frame: str
-    child_frame: str
-    translation: tuple[float, float, float]  # [m] x, y, z
-    rotation: tuple[float, float, float, float]  # unit quaternion x, y, z, w
-
-
-def _check_frames(parent_frame: str, child_frame: str) -> None:
-    if not parent_frame or not child_frame:
-        raise ValueError(f"frame ids must not be empty, got '{parent_frame}' -> "
-                         f"'{child_frame}'")
-    if parent_frame == child_frame:
-        raise ValueError(f"a transform needs two frames, got '{parent_frame}' twice")
 
 
 def pose_transform(pose: Pose, parent_frame: str = 'odom',
@@ -49,12 +31,12 @@ def pose_transform(pose: Pose, parent_frame: str = 'odom',
     x, y, theta = pose
     if not all(math.isfinite(value) for value in (x, y, theta)):
         raise ValueError(f'pose must be finite, got {pose}')
-    _check_frames(parent_frame, child_frame)
+    check_frames(parent_frame, child_frame)
     return Transform(parent_frame, child_frame, (float(x), float(y), 0.0),
                      yaw_quaternion(theta))
 
 
 def identity_transform(parent_frame: str = 'map', child_frame: str = 'odom') -> Transform:
     """``parent -> child`` with the frames coinciding (the simulator's ``map -> odom``)."""
-    _check_frames(parent_frame, child_frame)
+    check_frames(parent_frame, child_frame)
     return Transform(parent_frame, child_frame, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
