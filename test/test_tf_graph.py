@@ -4,7 +4,8 @@ A viewer (RViz, Foxglove) places the robot from tf: map -> odom (tf_static, latc
 odom -> base_link (tf). The probe subscribes as tf2's listener does (tf reliable volatile,
 tf_static reliable transient local) and checks, while the controller drives to a goal, that
 every odom has a transform with the same stamp and the same pose, and that the chain
-map -> odom -> base_link puts base_link where odom says.
+map -> odom -> base_link puts base_link where odom says; the wmr listener
+(``wmr_common.ros_tf``) in the probe finds the same pose.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from tf2_msgs.msg import TFMessage
+from wmr_common.geometry import yaw_of
+from wmr_common.ros_tf import lookup_pose, make_tf
+from wmr_common.stamps import stamp_ns
 from wmr_msgs.msg import ControllerState
 
 from support.robots import TIMEOUT, SimRobot
@@ -55,6 +59,7 @@ def test_tf_tree_is_present_and_consistent_with_odom(graph, ros_probe) -> None:
     node.create_subscription(TFMessage, '/tf_static', static.append, latched)
     node.create_subscription(ControllerState, '/controller/state', states.append, deep)
     goal_pub = node.create_publisher(PoseStamped, '/goal_pose', 10)
+    buffer, _listener = make_tf(node, use_tf2_ros=False)
 
     robot = SimRobot.start(graph, pose=(1.0, -0.5, 0.4))
     robot.wait_until_matched(ros_probe, minimum={'odom': 2, 'tf': 1})
@@ -99,3 +104,12 @@ def test_tf_tree_is_present_and_consistent_with_odom(graph, ros_probe) -> None:
     chained = compose(planar(map_odom.transform), planar(
         by_stamp[(last.header.stamp.sec, last.header.stamp.nanosec)]))
     assert math.dist(chained[:2], GOAL) <= 0.1 + 1e-9  # the controller's goal_tolerance
+    # the wmr listener heard the same tree: base_link in map at the last odom's stamp; at time
+    # 0 (the latest common time: map -> odom is static) a stamp the robot sent, no older
+    pose = lookup_pose(buffer, 'map', 'base_link', stamp_ns(last.header.stamp))
+    assert pose[:2] == pytest.approx(chained[:2], abs=1e-12)
+    assert pose.yaw == pytest.approx(yaw_of(last.pose.pose.orientation), abs=1e-12)
+    latest = lookup_pose(buffer, 'map', 'base_link').stamp_ns
+    assert latest >= stamp_ns(last.header.stamp)
+    ros_probe.wait_for(lambda: latest in {stamp_ns(t.header.stamp) for m in tf
+                                          for t in m.transforms}, TIMEOUT, 'that stamp on /tf')

@@ -283,7 +283,7 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'numba': 'pytho
                'pytest': 'python3-pytest', 'scipy': 'python3-scipy',
                'networkx': 'python3-networkx', 'control': 'python-control-pip',
                'rosbags': 'python3-rosbags-pip', 'shapely': 'python3-shapely',
-               'tqdm': 'python3-tqdm'}
+               'tqdm': 'python3-tqdm', 'tf2_ros': 'tf2_ros_py'}
 # imported with no rosdep key at all: pip-installed (requirements*.txt), named in a package.xml
 # comment and in the README's install notes
 PIP_ONLY = {'skfuzzy': 'scikit-fuzzy', 'cma': 'cma', 'distributed': 'distributed'}

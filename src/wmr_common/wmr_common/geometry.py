@@ -7,7 +7,8 @@ odometry, the robot's initial pose, the mission's start) is checked against it.
 :func:`checked_grid` is the one check of a static map handed to a core that keeps it (the
 world's lidar and contact detector, the planner's obstacle layer); :class:`RowMajorCells` the
 one statement of the cell layout every map type shares. :func:`scan_points` turns a
-LaserScan's ranges into points in the scan's frame (the collision monitor's).
+LaserScan's ranges into points in the scan's frame (the collision monitor's, and tf's
+``wmr_common.ros_tf.scan_points_in``).
 """
 
 from __future__ import annotations

@@ -38,19 +38,19 @@ import sys
 import time
 from typing import Any
 
-from geometry_msgs.msg import TransformStamped, TwistStamped
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import Executor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from tf2_msgs.msg import TFMessage
 from wmr_common.ros_node import Stopping, log_matches, run_node
 from wmr_common.ros_parameters import ParameterBinder
+from wmr_common.ros_tf import TF_QOS, TF_STATIC_QOS, transform_message
 from wmr_common.stamps import NS, stamp_ns, to_time
-from wmr_common.tf_buffer import Transform
 from wmr_msgs.msg import WheelSpeeds
 from wmr_sim.cmd_vel import CmdVelDrive, WheelCommand
 from wmr_sim.kinematics import Pose, body_velocity
@@ -60,23 +60,6 @@ from wmr_sim.transforms import identity_transform, pose_transform
 
 JOINTS = {'left_wheel_joint': 'left', 'right_wheel_joint': 'right'}
 _RESEND = 0.25  # [s] wall time after which an unanswered /clock is sent again
-# tf2_ros' broadcasters: tf reliable, volatile, depth 100; tf_static reliable, transient local,
-# depth 1 (one message holding every static transform, so a late subscriber gets them all)
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-TF_STATIC_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def transform_message(transform: Transform, stamp) -> TransformStamped:
-    """A ``wmr_common.tf_buffer.Transform`` as geometry_msgs/TransformStamped at ``stamp``."""
-    message = TransformStamped()
-    message.header.stamp = stamp
-    message.header.frame_id = transform.parent_frame
-    message.child_frame_id = transform.child_frame
-    translation, rotation = message.transform.translation, message.transform.rotation
-    translation.x, translation.y, translation.z = transform.translation
-    rotation.x, rotation.y, rotation.z, rotation.w = transform.rotation
-    return message
 
 
 class RobotNode(Node):

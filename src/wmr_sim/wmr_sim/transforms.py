@@ -2,9 +2,10 @@
 
 A transform is plain data (``wmr_common.tf_buffer.Transform``: frame ids, translation [m],
 rotation quaternion); the robot node copies it into a geometry_msgs/TransformStamped for
-``/tf``. REP-105: the transform from ``odom`` (parent) to ``base_link`` (child) is the robot's
-pose in ``odom``, so a point p in ``base_link`` is R p + t in ``odom``. In the simulator ``map``
-and ``odom`` coincide: ``map -> odom`` is the identity, published once on ``/tf_static``.
+``/tf`` (``wmr_common.ros_tf.transform_message``). REP-105: the transform from ``odom``
+(parent) to ``base_link`` (child) is the robot's pose in ``odom``, so a point p in
+``base_link`` is R p + t in ``odom``. In the simulator ``map`` and ``odom`` coincide: ``map ->
+odom`` is the identity, published once on ``/tf_static``.
 """
 
 from __future__ import annotations
